@@ -1,0 +1,71 @@
+"""The exception tree of exo-pin.
+
+Every error a user can meet derives from :class:`ExoPinError`. Messages are built in the
+constructors of the children that carry data, and always name the offending value, where it
+came from (file, element, column, time) and what was expected.
+"""
+
+from __future__ import annotations
+
+
+class ExoPinError(Exception):
+    """Root of every error raised by exo-pin."""
+
+
+class ParameterError(ExoPinError, ValueError):
+    """A parameter is missing, non-numeric or outside its allowed range."""
+
+
+class ModelFileError(ExoPinError):
+    """A URDF or loop-declaration file cannot be read or is inconsistent.
+
+    Args:
+        path: the file at fault.
+        element: the element, key or name inside the file that is wrong.
+        problem: what is wrong and what was expected.
+    """
+
+    def __init__(self, path: object, element: str, problem: str) -> None:
+        self.path = str(path)
+        self.element = element
+        self.problem = problem
+        super().__init__(f"{self.path}: {element}: {problem}")
+
+
+class ClosureError(ExoPinError):
+    """The loops of the mechanism cannot close for the given joint angles.
+
+    Args:
+        angles_deg: the actuated joint angles that were asked for, by name [deg].
+        condition: the violated condition, in words and numbers.
+    """
+
+    def __init__(self, angles_deg: dict[str, float], condition: str) -> None:
+        self.angles_deg = dict(angles_deg)
+        self.condition = condition
+        shown = ", ".join(f"{k} = {v:.4g} deg" for k, v in self.angles_deg.items())
+        super().__init__(f"the loops cannot close at {shown}: {condition}")
+
+
+class StrokeError(ClosureError):
+    """The spring strut (CS) would have to leave its stroke ``[l7, l6 + l7]``."""
+
+
+class GaitFileError(ExoPinError):
+    """A gait file cannot be read or holds values that cannot be right."""
+
+
+class OptimisationError(ExoPinError):
+    """A numerical optimisation failed; carries the solver status and its log.
+
+    Args:
+        message: what failed.
+        status: the solver's return status.
+        log: the solver's iteration log (may be empty).
+    """
+
+    def __init__(self, message: str, status: str = "", log: str = "") -> None:
+        self.status = status
+        self.log = log
+        text = message if not status else f"{message} (solver status: {status})"
+        super().__init__(text)

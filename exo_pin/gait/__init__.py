@@ -1,0 +1,1 @@
+"""Measured gait: readers, the gait cycle and the study's Fourier fit (eq. 21)."""

@@ -1,0 +1,146 @@
+"""The leg's parameters: a frozen dataclass read from a TOML file, units in every name.
+
+The committed parameter file is ``urdf/exo_leg.toml``; :func:`load_params` reads it (or any
+other file of the same shape) and validates every value. Lengths stay in millimetres in the
+file and in the dataclass (their names end in ``_mm``); the ``*_m`` properties give SI values.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import ParameterError
+
+__all__ = ["DEFAULT_PARAMS_PATH", "LegParams", "load_params"]
+
+DEFAULT_PARAMS_PATH = Path(__file__).resolve().parent.parent / "urdf" / "exo_leg.toml"
+
+_SECTIONS = ("geometry", "mass", "spring", "environment")
+
+
+@dataclass(frozen=True)
+class LegParams:
+    """Every parameter of the mechanism spec's table (lengths [mm], masses [kg])."""
+
+    l_b_mm: float = 100.0
+    l1_mm: float = 133.42
+    l2_mm: float = 435.49
+    l3_mm: float = 410.0
+    l4_mm: float = 569.32
+    l5_mm: float = 425.0
+    l6_mm: float = 150.0
+    l7_mm: float = 300.0
+    l8_mm: float = 300.0
+    a5_mm: float = 60.0
+    m_b_kg: float = 4.0
+    m1_kg: float = 3.0
+    m2_kg: float = 9.0
+    m3_kg: float = 8.0
+    m4_kg: float = 10.0
+    m5_kg: float = 3.0
+    m6_kg: float = 4.0
+    m7_cylinder_kg: float = 2.0
+    m7_rod_kg: float = 4.0
+    m8_kg: float = 3.0
+    k_N_per_mm: float = 2.0
+    F0_N: float = 0.0
+    k_study_opt_N_per_mm: float = 5.7995
+    k_max_N_per_mm: float = 20.0
+    F0_min_N: float = -200.0
+    F0_max_N: float = 200.0
+    F_max_N: float = 1000.0
+    a5_min_mm: float = 20.0
+    a5_max_mm: float = 150.0
+    g_m_s2: float = 9.81
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ParameterError(f"parameter {f.name} must be a number, however it is {value!r}")
+            if not math.isfinite(value):
+                raise ParameterError(f"parameter {f.name} must be finite, however it is {value!r}")
+            positive = f.name.endswith(("_mm", "_kg")) or f.name in ("k_max_N_per_mm", "F_max_N")
+            if positive and value <= 0:
+                raise ParameterError(f"parameter {f.name} must be > 0, however it is {value!r}")
+        if self.k_N_per_mm < 0:
+            raise ParameterError(f"parameter k_N_per_mm must be >= 0, however it is {self.k_N_per_mm}")
+        if not self.F0_min_N <= self.F0_max_N:
+            raise ParameterError(
+                f"F0_min_N ({self.F0_min_N}) must not exceed F0_max_N ({self.F0_max_N})"
+            )
+        if not self.a5_min_mm <= self.a5_mm <= self.a5_max_mm:
+            raise ParameterError(
+                f"a5_mm must lie in [a5_min_mm, a5_max_mm] = [{self.a5_min_mm}, "
+                f"{self.a5_max_mm}], however it is {self.a5_mm}"
+            )
+        if self.a5_max_mm >= self.l3_mm:
+            raise ParameterError(
+                f"a5_max_mm ({self.a5_max_mm}) must be shorter than the shank l3_mm ({self.l3_mm})"
+            )
+
+    # SI views ---------------------------------------------------------------------------
+    @property
+    def lengths_m(self) -> dict[str, float]:
+        """The lengths ``l_b, l1 … l8, a5`` in metres, keyed without the ``_mm`` suffix."""
+        return {
+            f.name[:-3]: getattr(self, f.name) / 1000.0
+            for f in dataclasses.fields(self)
+            if f.name.endswith("_mm") and not f.name.startswith(("a5_min", "a5_max"))
+        }
+
+    @property
+    def stroke_m(self) -> tuple[float, float]:
+        """The CS length range ``[l7, l6 + l7]`` [m]."""
+        return self.l7_mm / 1000.0, (self.l6_mm + self.l7_mm) / 1000.0
+
+    def replace(self, **changes: float) -> LegParams:
+        """A copy with some fields changed (validated again)."""
+        unknown = sorted(set(changes) - {f.name for f in dataclasses.fields(self)})
+        if unknown:
+            raise ParameterError(f"unknown parameter(s) {unknown}; known: {self.names()}")
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def names(cls) -> list[str]:
+        """All parameter names, in file order."""
+        return [f.name for f in dataclasses.fields(cls)]
+
+
+def load_params(path: str | Path = DEFAULT_PARAMS_PATH) -> LegParams:
+    """Read and validate a parameter file.
+
+    Args:
+        path: a TOML file with the sections ``[geometry] [mass] [spring] [environment]``.
+
+    Raises:
+        ParameterError: the file is missing, malformed, lacks a parameter, has an unknown one or
+            a value out of range; the message names the file and the key.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ParameterError(f"{path}: parameter file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{path}: not valid TOML: {exc}") from None
+    flat: dict[str, float] = {}
+    for section, values in data.items():
+        if section not in _SECTIONS or not isinstance(values, dict):
+            raise ParameterError(f"{path}: unknown section [{section}]; expected {list(_SECTIONS)}")
+        flat.update(values)
+    known = set(LegParams.names())
+    unknown = sorted(set(flat) - known)
+    if unknown:
+        raise ParameterError(f"{path}: unknown parameter(s) {unknown}")
+    missing = [n for n in LegParams.names() if n not in flat]
+    if missing:
+        raise ParameterError(f"{path}: missing parameter(s) {missing}")
+    try:
+        return LegParams(**flat)
+    except ParameterError as exc:
+        raise ParameterError(f"{path}: {exc}") from None
