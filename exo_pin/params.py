@@ -61,14 +61,18 @@ class LegParams:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ParameterError(f"parameter {f.name} must be a number, however it is {value!r}")
+                raise ParameterError(
+                    f"parameter {f.name} must be a number, however it is {value!r}"
+                )
             if not math.isfinite(value):
                 raise ParameterError(f"parameter {f.name} must be finite, however it is {value!r}")
             positive = f.name.endswith(("_mm", "_kg")) or f.name in ("k_max_N_per_mm", "F_max_N")
             if positive and value <= 0:
                 raise ParameterError(f"parameter {f.name} must be > 0, however it is {value!r}")
         if self.k_N_per_mm < 0:
-            raise ParameterError(f"parameter k_N_per_mm must be >= 0, however it is {self.k_N_per_mm}")
+            raise ParameterError(
+                f"parameter k_N_per_mm must be >= 0, however it is {self.k_N_per_mm}"
+            )
         if not self.F0_min_N <= self.F0_max_N:
             raise ParameterError(
                 f"F0_min_N ({self.F0_min_N}) must not exceed F0_max_N ({self.F0_max_N})"

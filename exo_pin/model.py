@@ -1,0 +1,438 @@
+"""Load a URDF plus its loop-closure declaration into one :class:`Mechanism`.
+
+The URDF is the kinematic tree; a JSON sidecar (``<name>.loops.json``) declares which pairs
+of frames must coincide (revolute pins in the mechanism's plane), which joints are actuated and
+a reference assembly that seeds the numeric closure. :func:`load_mechanism` works for any such
+pair of files; :func:`load_leg` loads the exoskeleton leg.
+
+This module is also the one place that knows how the leg's URDF joint coordinates relate to the
+study's angles (:func:`leg_q_from_study`, :func:`study_from_leg_q`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import ModelFileError
+from .params import DEFAULT_PARAMS_PATH, LegParams, load_params
+
+__all__ = [
+    "DEFAULT_LOOPS_PATH",
+    "DEFAULT_URDF_PATH",
+    "LEG_JOINTS",
+    "LEG_POINT_FRAMES",
+    "Loop",
+    "Mechanism",
+    "leg_points",
+    "leg_q_from_study",
+    "load_leg",
+    "load_mechanism",
+    "study_from_leg_q",
+    "study_xy",
+]
+
+URDF_DIR = DEFAULT_PARAMS_PATH.parent
+DEFAULT_URDF_PATH = URDF_DIR / "exo_leg.urdf"
+DEFAULT_LOOPS_PATH = URDF_DIR / "exo_leg.loops.json"
+
+LEG_JOINTS = ("waist", "hip", "knee", "ankle", "rear_hip", "rear_knee", "cs_hinge", "cs_slide")
+"""The leg's joints: the four human (actuated) joints, then the passive rear chain and CS."""
+
+_PLANE_ROWS = {"xz": (0, 2), "xy": (0, 1), "yz": (1, 2)}
+_SUPPORTED = {
+    "JointModelRX",
+    "JointModelRY",
+    "JointModelRZ",
+    "JointModelPX",
+    "JointModelPY",
+    "JointModelPZ",
+    "JointModelRevoluteUnaligned",
+    "JointModelPrismaticUnaligned",
+}
+
+
+@dataclass(frozen=True)
+class Loop:
+    """One declared loop closure: two frames whose origins must coincide.
+
+    Attributes:
+        name: the loop's name in the declaration.
+        frame_a, frame_b: the two frame names; reaction forces are reported on ``frame_a``'s body.
+        frame_a_id, frame_b_id: their ids in the Pinocchio model.
+    """
+
+    name: str
+    frame_a: str
+    frame_b: str
+    frame_a_id: int
+    frame_b_id: int
+
+
+@dataclass(frozen=True, eq=False)
+class Mechanism:
+    """A closed-loop mechanism: a Pinocchio tree, its loop closures and its joint map.
+
+    Attributes:
+        model: the tree as a ``pin.Model`` (one coordinate per joint).
+        constraint_models: one ``CONTACT_3D`` ``RigidConstraintModel`` per loop
+            (``LOCAL_WORLD_ALIGNED``; residual = anchor a − anchor b in the world frame).
+        loops: the declared loops, in declaration order.
+        joint_names: every joint's name, in the model's order.
+        actuated: names of the actuated (independent) joints, in declaration order.
+        passive: names of the other joints, in the model's order.
+        plane_rows: the two world axes of the mechanism's plane (the rows kept of each 3D loop).
+        q_reference: a reference assembly, shape ``(nq,)``.
+        spring_joint: the prismatic joint carrying a spring, if declared.
+        spring_reference_length_m: the spring's reference length [m], if declared.
+        urdf_path, loops_path: where it was read from (``None`` for in-memory text).
+        params: the leg parameters, for the leg; ``None`` for other mechanisms.
+    """
+
+    model: pin.Model
+    constraint_models: Any
+    loops: tuple[Loop, ...]
+    joint_names: tuple[str, ...]
+    actuated: tuple[str, ...]
+    passive: tuple[str, ...]
+    plane_rows: tuple[int, int]
+    q_reference: NDArray[np.float64]
+    spring_joint: str | None = None
+    spring_reference_length_m: float | None = None
+    urdf_path: Path | None = None
+    loops_path: Path | None = None
+    params: LegParams | None = None
+    _index: dict[str, int] = field(default_factory=dict, repr=False)
+
+    def idx_q(self, joint: str) -> int:
+        """Index of ``joint``'s coordinate in ``q`` (and in ``v``: every joint has one dof)."""
+        try:
+            return self._index[joint]
+        except KeyError:
+            raise KeyError(f"no joint {joint!r}; joints are {list(self.joint_names)}") from None
+
+    @property
+    def actuated_idx(self) -> NDArray[np.intp]:
+        """Indices of the actuated joints in ``q``/``v``, in :attr:`actuated` order."""
+        return np.array([self.idx_q(j) for j in self.actuated], dtype=np.intp)
+
+    @property
+    def passive_idx(self) -> NDArray[np.intp]:
+        """Indices of the passive joints in ``q``/``v``, in :attr:`passive` order."""
+        return np.array([self.idx_q(j) for j in self.passive], dtype=np.intp)
+
+    @property
+    def n_constraints(self) -> int:
+        """Number of independent (in-plane) loop equations: two per loop."""
+        return 2 * len(self.loops)
+
+    def new_data(self) -> pin.Data:
+        """A fresh ``pin.Data`` for :attr:`model`."""
+        return self.model.createData()
+
+
+def _read_loops(loops_path: Path, text: str | None = None) -> dict[str, Any]:
+    if text is None:
+        try:
+            text = loops_path.read_text()
+        except FileNotFoundError:
+            raise ModelFileError(loops_path, "file", "loop declaration not found") from None
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ModelFileError(
+            loops_path, f"line {exc.lineno}", f"not valid JSON: {exc.msg}"
+        ) from None
+    if not isinstance(doc, dict):
+        raise ModelFileError(loops_path, "top level", "expected a JSON object")
+    for key in ("loops", "actuated"):
+        if key not in doc:
+            raise ModelFileError(loops_path, key, "missing key")
+    if not isinstance(doc["loops"], list) or not doc["loops"]:
+        raise ModelFileError(loops_path, "loops", "expected a non-empty list of loops")
+    return doc
+
+
+def _build_model(urdf_path: Path | None, urdf_text: str | None, label: Path | str) -> pin.Model:
+    if urdf_text is None:
+        assert urdf_path is not None
+        try:
+            urdf_text = urdf_path.read_text()
+        except FileNotFoundError:
+            raise ModelFileError(urdf_path, "file", "URDF not found") from None
+    try:
+        ET.fromstring(urdf_text)
+    except ET.ParseError as exc:
+        raise ModelFileError(label, f"line {exc.position[0]}", f"malformed XML: {exc}") from None
+    try:
+        return pin.buildModelFromXML(urdf_text)
+    except (RuntimeError, ValueError) as exc:
+        raise ModelFileError(label, "robot", f"Pinocchio cannot build a model: {exc}") from None
+
+
+def load_mechanism(
+    urdf_path: str | Path,
+    loops_path: str | Path | None = None,
+    *,
+    params: LegParams | None = None,
+    urdf_text: str | None = None,
+    loops_text: str | None = None,
+) -> Mechanism:
+    """Load any URDF and its loop declaration.
+
+    Args:
+        urdf_path: the URDF file (used for messages only when ``urdf_text`` is given).
+        loops_path: the JSON loop declaration; default ``<urdf stem>.loops.json`` beside it.
+        params: parameters to attach (the leg's), if any.
+        urdf_text: the URDF as text, instead of reading ``urdf_path``.
+        loops_text: the loop declaration as text, instead of reading ``loops_path``.
+
+    Raises:
+        ModelFileError: a file is missing or malformed, a loop names a frame that does not exist
+            or whose two frames sit on one body, a joint is not a 1-dof revolute/prismatic joint,
+            or a named joint does not exist. The message names the file and the element.
+    """
+    urdf_path = Path(urdf_path)
+    loops_path = (
+        Path(loops_path) if loops_path is not None else urdf_path.with_suffix(".loops.json")
+    )
+    model = _build_model(None if urdf_text is not None else urdf_path, urdf_text, urdf_path)
+    doc = _read_loops(loops_path, loops_text)
+
+    names = tuple(model.names[i] for i in range(1, model.njoints))
+    for i in range(1, model.njoints):
+        kind = model.joints[i].shortname()
+        if kind not in _SUPPORTED:
+            raise ModelFileError(
+                urdf_path,
+                f'joint "{model.names[i]}"',
+                f"type {kind} is not supported; use revolute (with limits, not continuous) "
+                "or prismatic joints",
+            )
+    index = {model.names[i]: model.joints[i].idx_q for i in range(1, model.njoints)}
+
+    plane = doc.get("plane", "xz")
+    if plane not in _PLANE_ROWS:
+        raise ModelFileError(loops_path, "plane", f"{plane!r} is not one of {sorted(_PLANE_ROWS)}")
+
+    frame_names = [f.name for f in model.frames]
+    loops: list[Loop] = []
+    constraints = pin.StdVec_RigidConstraintModel()
+    for k, entry in enumerate(doc["loops"]):
+        where = f"loops[{k}]"
+        if not isinstance(entry, dict) or "frame_a" not in entry or "frame_b" not in entry:
+            raise ModelFileError(loops_path, where, "each loop needs 'frame_a' and 'frame_b'")
+        name = str(entry.get("name", f"loop{k}"))
+        if entry.get("type", "pin") != "pin":
+            raise ModelFileError(
+                loops_path, f"{where} ({name}).type", "only 'pin' loops are supported"
+            )
+        ids = []
+        for key in ("frame_a", "frame_b"):
+            fname = entry[key]
+            if fname not in frame_names:
+                raise ModelFileError(
+                    loops_path,
+                    f"{where} ({name}).{key}",
+                    f"frame {fname!r} does not exist in {urdf_path.name}",
+                )
+            ids.append(model.getFrameId(fname))
+        fa, fb = model.frames[ids[0]], model.frames[ids[1]]
+        if fa.parentJoint == fb.parentJoint:
+            raise ModelFileError(
+                loops_path,
+                f"{where} ({name})",
+                f"frames {entry['frame_a']!r} and {entry['frame_b']!r} sit on one body "
+                f"(joint {model.names[fa.parentJoint]!r}): the loop closes nothing",
+            )
+        cm = pin.RigidConstraintModel(
+            pin.ContactType.CONTACT_3D,
+            model,
+            fa.parentJoint,
+            fa.placement,
+            fb.parentJoint,
+            fb.placement,
+            pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+        )
+        cm.name = name
+        constraints.append(cm)
+        loops.append(Loop(name, entry["frame_a"], entry["frame_b"], ids[0], ids[1]))
+
+    actuated = tuple(doc["actuated"])
+    for j in actuated:
+        if j not in index:
+            raise ModelFileError(
+                loops_path, "actuated", f"joint {j!r} does not exist; joints are {list(names)}"
+            )
+    passive = tuple(n for n in names if n not in actuated)
+    if len(passive) != 2 * len(loops):
+        raise ModelFileError(
+            loops_path,
+            "actuated",
+            f"{len(names)} joints, {len(actuated)} actuated and {len(loops)} planar loops leave "
+            f"{len(names) - len(actuated) - 2 * len(loops)} free coordinates; "
+            "expected every non-actuated joint to be fixed by the loops",
+        )
+
+    q_ref = pin.neutral(model).copy()
+    for j, value in doc.get("reference_configuration", {}).items():
+        if j not in index:
+            raise ModelFileError(loops_path, f"reference_configuration.{j}", "no such joint")
+        q_ref[index[j]] = float(value)
+
+    spring = doc.get("spring")
+    spring_joint = spring_len = None
+    if spring is not None:
+        spring_joint = spring.get("joint")
+        prismatic = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
+        if (
+            spring_joint not in index
+            or model.joints[model.getJointId(spring_joint)].shortname() not in prismatic
+        ):
+            raise ModelFileError(
+                loops_path,
+                "spring.joint",
+                f"{spring_joint!r} is not a prismatic joint of the model",
+            )
+        spring_len = float(spring["reference_length_m"])
+
+    return Mechanism(
+        model=model,
+        constraint_models=constraints,
+        loops=tuple(loops),
+        joint_names=names,
+        actuated=actuated,
+        passive=passive,
+        plane_rows=_PLANE_ROWS[plane],
+        q_reference=q_ref,
+        spring_joint=spring_joint,
+        spring_reference_length_m=spring_len,
+        urdf_path=urdf_path if urdf_text is None else None,
+        loops_path=loops_path if loops_text is None else None,
+        params=params,
+        _index=index,
+    )
+
+
+def load_leg(params: LegParams | str | Path | None = None) -> Mechanism:
+    """Load the exoskeleton leg.
+
+    Args:
+        params: ``None`` for the committed leg (``urdf/exo_leg.urdf`` and its loops); a
+            parameter file or :class:`LegParams` to build the URDF for other parameters in
+            memory (nothing is written).
+    """
+    if params is None:
+        return load_mechanism(
+            DEFAULT_URDF_PATH, DEFAULT_LOOPS_PATH, params=load_params(DEFAULT_PARAMS_PATH)
+        )
+    from .urdfgen import leg_loops_json, leg_urdf
+
+    p = params if isinstance(params, LegParams) else load_params(params)
+    return load_mechanism(
+        "<generated exo_leg.urdf>",
+        "<generated exo_leg.loops.json>",
+        params=p,
+        urdf_text=leg_urdf(p),
+        loops_text=leg_loops_json(p),
+    )
+
+
+# --- the leg's coordinates and the study's angles ------------------------------------------
+
+
+def leg_q_from_study(
+    theta_rad: ArrayLike,
+    alpha_rad: ArrayLike,
+    beta_rad: ArrayLike,
+    beta1_rad: ArrayLike,
+    spring_length_m: ArrayLike,
+    mech: Mechanism,
+) -> NDArray[np.float64]:
+    """The leg's URDF coordinates ``q`` from the study's angles (see :mod:`exo_pin.urdfgen`).
+
+    Args:
+        theta_rad: ``θ1…θ4`` [rad], shape ``(..., 4)``.
+        alpha_rad, beta_rad, beta1_rad: the rear-chain angles [rad], shape ``(...)``.
+        spring_length_m: the CS length ``L`` [m].
+        mech: the leg (for the joint order).
+
+    Returns:
+        ``q``, shape ``(..., nq)``.
+    """
+    theta = np.asarray(theta_rad, dtype=float)
+    alpha = np.asarray(alpha_rad, dtype=float)
+    values = {
+        "waist": theta[..., 0],
+        "hip": theta[..., 1],
+        "knee": theta[..., 2],
+        "ankle": theta[..., 3],
+        "rear_hip": alpha,
+        "rear_knee": math.pi / 2 - np.asarray(beta_rad) - alpha,
+        "cs_hinge": math.pi / 2 - np.asarray(beta1_rad) - alpha,
+        "cs_slide": np.asarray(spring_length_m, dtype=float),
+    }
+    shape = np.broadcast_shapes(*(np.shape(v) for v in values.values()))
+    q = np.empty((*shape, mech.model.nq))
+    for name, v in values.items():
+        q[..., mech.idx_q(name)] = v
+    return q
+
+
+def study_from_leg_q(q: ArrayLike, mech: Mechanism) -> dict[str, NDArray[np.float64]]:
+    """The study's angles from the leg's URDF coordinates (inverse of :func:`leg_q_from_study`).
+
+    Returns:
+        ``theta_rad`` ``(..., 4)``, ``alpha_rad``, ``beta_rad``, ``beta1_rad`` [rad] and
+        ``spring_length_m`` [m].
+    """
+    q = np.asarray(q, dtype=float)
+    alpha = q[..., mech.idx_q("rear_hip")]
+    theta = np.stack([q[..., mech.idx_q(j)] for j in ("waist", "hip", "knee", "ankle")], axis=-1)
+    return {
+        "theta_rad": theta,
+        "alpha_rad": alpha,
+        "beta_rad": math.pi / 2 - alpha - q[..., mech.idx_q("rear_knee")],
+        "beta1_rad": math.pi / 2 - alpha - q[..., mech.idx_q("cs_hinge")],
+        "spring_length_m": q[..., mech.idx_q("cs_slide")],
+    }
+
+
+def study_xy(p_world: ArrayLike) -> NDArray[np.float64]:
+    """A world (URDF) point or force ``(x, y, z)`` → the study's ``(x, y)`` = ``(x, −z)``."""
+    p = np.asarray(p_world, dtype=float)
+    return np.stack([p[..., 0], -p[..., 2]], axis=-1)
+
+
+LEG_POINT_FRAMES = {
+    "O": "rear_hip",
+    "A1": "waist",
+    "A2": "hip",
+    "A3": "knee",
+    "A4": "ankle",
+    "A5": "cs_pin_shank",
+    "A6": "rear_knee",
+    "toe": "toe",
+}
+"""The Pinocchio frame at each named point of the leg."""
+
+
+def leg_points(
+    mech: Mechanism, q: ArrayLike, data: pin.Data | None = None
+) -> dict[str, NDArray[np.float64]]:
+    """The leg's named points at ``q`` from Pinocchio's forward kinematics, study frame [m]."""
+    data = data if data is not None else mech.new_data()
+    pin.forwardKinematics(mech.model, data, np.asarray(q, dtype=float))
+    out = {}
+    for name, frame in LEG_POINT_FRAMES.items():
+        fid = mech.model.getFrameId(frame)
+        out[name] = study_xy(pin.updateFramePlacement(mech.model, data, fid).translation)
+    return out

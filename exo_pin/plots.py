@@ -1,0 +1,87 @@
+"""Matplotlib figures of the study (Figs. 5–8, 12–13). Imports matplotlib only when called.
+
+Every function writes one PNG and returns its path; axes carry units and the study's figure
+numbers.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .kinematics import LegPose
+    from .workspace import WorkspaceResult
+
+__all__ = ["plot_angle_relations", "plot_workspace"]
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_angle_relations(pose: LegPose, path: str | Path, title: str = "") -> Path:
+    """``α``, ``β``, ``β1`` against the knee angle ``θ3`` (the study's Figs. 5–7)."""
+    plt = _pyplot()
+    knee = np.degrees(pose.theta_rad[..., 2]).reshape(-1)
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), constrained_layout=True)
+    for ax, values, name, fig_no in zip(
+        axes,
+        (pose.alpha_rad, pose.beta_rad, pose.beta1_rad),
+        ("α", "β", "β1"),
+        (5, 6, 7),
+        strict=True,
+    ):
+        ax.plot(knee, np.degrees(np.asarray(values).reshape(-1)), ".-", ms=3, lw=1)
+        ax.set_xlabel("knee angle θ3 [deg]")
+        ax.set_ylabel(f"{name} [deg]")
+        ax.set_title(f"Fig. {fig_no}: knee and {name}")
+        ax.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_workspace(result: WorkspaceResult, path: str | Path) -> Path:
+    """The spring compression ``x`` over ``(θ2, θ3)`` at three waist angles (the study's Fig. 8)."""
+    plt = _pyplot()
+    a1, a2, a3 = result.axes_deg[:3]
+    picks = sorted({0, a1.size // 2, a1.size - 1})
+    x_mm = result.compression_m * 1000
+    vmin, vmax = np.nanmin(x_mm), np.nanmax(x_mm)
+    fig, axes = plt.subplots(
+        1, len(picks), figsize=(4.2 * len(picks), 3.8), constrained_layout=True
+    )
+    axes = np.atleast_1d(axes)
+    im = None
+    for ax, i in zip(axes, picks, strict=True):
+        im = ax.pcolormesh(
+            a2, a3, x_mm[i].T, shading="nearest", vmin=vmin, vmax=vmax, cmap="viridis"
+        )
+        out = ~result.in_stroke[i].T & result.closes[i].T
+        if out.any():
+            ax.contourf(
+                a2, a3, out.astype(float), levels=[0.5, 1.5], colors="none", hatches=["///"]
+            )
+        ax.set_xlabel("hip θ2 [deg]")
+        ax.set_ylabel("knee θ3 [deg]")
+        ax.set_title(f"θ1 = {a1[i]:.0f}°")
+    fig.colorbar(im, ax=list(axes), label="spring compression x = L_ref − L [mm]")
+    fig.suptitle(
+        f"Fig. 8: workspace of the spring deformation (x in [{vmin:.1f}, {vmax:.1f}] mm; "
+        "hatched: CS outside its stroke; x does not depend on θ4)"
+    )
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

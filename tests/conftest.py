@@ -1,0 +1,48 @@
+"""Shared fixtures: the leg, the four-bar fixture, a seeded generator, the shared gait data."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from exo_pin.model import Mechanism, load_leg, load_mechanism
+
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
+SHARED = Path(__file__).resolve().parents[1].parent / "shared"
+SHARED_GAIT = SHARED / "data" / "gait"
+
+
+@pytest.fixture(scope="session")
+def leg() -> Mechanism:
+    return load_leg()
+
+
+@pytest.fixture(scope="session")
+def fourbar() -> Mechanism:
+    return load_mechanism(FIXTURES / "fourbar.urdf")
+
+
+@pytest.fixture()
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20261213)
+
+
+def shared_gait_file(*parts: str) -> Path:
+    """A file of ../shared/data/gait, or skip the test saying what is missing."""
+    path = SHARED_GAIT.joinpath(*parts)
+    if not path.exists():
+        pytest.skip(f"shared gait data not found at {path} (../shared beside the project)")
+    return path
+
+
+def central_difference(f, x: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    """Jacobian of ``f`` at ``x`` by central differences, shape ``f(x).shape + x.shape``."""
+    x = np.asarray(x, dtype=float)
+    cols = []
+    for i in range(x.size):
+        e = np.zeros_like(x)
+        e.flat[i] = h
+        cols.append((np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * h))
+    return np.stack(cols, axis=-1)
