@@ -1,0 +1,775 @@
+"""A CasADi mirror of a fixed-base Pinocchio model.
+
+The PyPI ``pin`` wheel has no ``pinocchio.casadi``, so this module walks the model's own data
+(``parents``, ``jointPlacements``, ``inertias``, ``frames``, ``gravity``, ``armature``,
+``idx_q``/``idx_v``) and rebuilds, in CasADi ``SX``, the same spatial-algebra recursions as
+Pinocchio: frame placements, the recursive Newton–Euler algorithm (RNEA), the composite rigid
+body algorithm (CRBA), and the residual, Jacobian and drift of point-coincidence loop closures.
+
+Conventions are Pinocchio's: spatial motions and forces are stacked ``(linear, angular)``, each
+body's quantities are expressed in its joint frame, SI units throughout ([m], [rad], [kg],
+[N], [N·m]). Only 1-dof revolute and prismatic joints (aligned ``RX/RY/RZ/PX/PY/PZ`` or
+``RevoluteUnaligned``/``PrismaticUnaligned``) are supported, so ``nq == nv`` and ``q̇ = v``.
+
+Everything is built explicitly by :func:`build_symbolic`; nothing is computed at import time.
+Batch evaluation is :func:`batch` (``Function.map``), and :func:`compile_function` /
+:func:`compiled` turn any of these functions into C compiled with the system compiler, cached in
+``$XDG_CACHE_HOME/exo-pin`` (or ``~/.cache/exo-pin``), with a fallback when that fails.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from .errors import ExoPinError
+
+__all__ = [
+    "Anchor",
+    "CompilationFallbackWarning",
+    "CompiledFunction",
+    "JointSpec",
+    "LoopClosure",
+    "SymbolicModel",
+    "UnknownFrameError",
+    "UnsupportedConstraintError",
+    "UnsupportedJointError",
+    "batch",
+    "build_symbolic",
+    "compile_function",
+    "compiled",
+    "default_cache_dir",
+]
+
+_ALIGNED: dict[str, tuple[Literal["revolute", "prismatic"], int]] = {
+    "JointModelRX": ("revolute", 0),
+    "JointModelRY": ("revolute", 1),
+    "JointModelRZ": ("revolute", 2),
+    "JointModelPX": ("prismatic", 0),
+    "JointModelPY": ("prismatic", 1),
+    "JointModelPZ": ("prismatic", 2),
+}
+_UNALIGNED: dict[str, Literal["revolute", "prismatic"]] = {
+    "JointModelRevoluteUnaligned": "revolute",
+    "JointModelPrismaticUnaligned": "prismatic",
+}
+SUPPORTED_JOINT_TYPES: tuple[str, ...] = (*_ALIGNED, *_UNALIGNED)
+
+Anchor = int | str | tuple[int | str, pin.SE3]
+"""A point attached to the model: a frame id or name, or ``(joint id or name, placement)``."""
+
+
+class UnsupportedJointError(ExoPinError, ValueError):
+    """The model has a joint that the mirror cannot reproduce.
+
+    Args:
+        joint_name: the joint's name in the model.
+        joint_id: its index in ``model.joints``.
+        joint_type: its Pinocchio short name, e.g. ``JointModelFreeFlyer``.
+    """
+
+    def __init__(self, joint_name: str, joint_id: int, joint_type: str) -> None:
+        self.joint_name = joint_name
+        self.joint_id = joint_id
+        self.joint_type = joint_type
+        super().__init__(
+            f"joint {joint_name!r} (id {joint_id}) is of type {joint_type}, which the CasADi "
+            f"mirror does not support; supported types: {', '.join(SUPPORTED_JOINT_TYPES)} "
+            "(a fixed base, 1-dof revolute or prismatic joints; use a bounded 'revolute' "
+            "instead of 'continuous' in the URDF)"
+        )
+
+
+class UnknownFrameError(ExoPinError, ValueError):
+    """A frame or joint was asked for by a name or id that the model does not have.
+
+    Args:
+        kind: ``"frame"`` or ``"joint"``.
+        key: the name or id that was asked for.
+        known: the names that do exist.
+    """
+
+    def __init__(self, kind: str, key: object, known: Sequence[str]) -> None:
+        self.kind = kind
+        self.key = key
+        self.known = tuple(known)
+        shown = ", ".join(repr(k) for k in self.known[:30])
+        more = f" … ({len(self.known)} in all)" if len(self.known) > 30 else ""
+        super().__init__(f"no {kind} {key!r} in the model; known {kind}s: {shown}{more}")
+
+
+class UnsupportedConstraintError(ExoPinError, ValueError):
+    """A loop-closure constraint is not a 3D point coincidence in ``LOCAL_WORLD_ALIGNED``.
+
+    Args:
+        index: the constraint's position in the list given.
+        problem: what is wrong and what is expected.
+    """
+
+    def __init__(self, index: int, problem: str) -> None:
+        self.index = index
+        self.problem = problem
+        super().__init__(f"constraint {index}: {problem}")
+
+
+class CompilationFallbackWarning(UserWarning):
+    """C compilation of a CasADi function failed; the uncompiled function is used instead."""
+
+
+@dataclass(frozen=True, eq=False)
+class JointSpec:
+    """One joint of the mirrored model, read from the Pinocchio model.
+
+    Attributes:
+        id: index in ``model.joints`` (1 … njoints − 1).
+        name: joint name.
+        shortname: Pinocchio type, e.g. ``JointModelRZ``.
+        kind: ``"revolute"`` (q in [rad]) or ``"prismatic"`` (q in [m]).
+        axis: unit axis in the joint frame.
+        aligned: 0, 1 or 2 for an axis along x, y or z; ``None`` for an unaligned axis.
+        parent: index of the parent joint (0 is the universe).
+        idx_q: index of the joint's coordinate in q.
+        idx_v: index of the joint's coordinate in v.
+        placement_rotation: rotation of ``model.jointPlacements[id]`` (3×3).
+        placement_translation: translation of ``model.jointPlacements[id]`` [m].
+        armature: rotor inertia added to the joint [kg·m²] or [kg].
+    """
+
+    id: int
+    name: str
+    shortname: str
+    kind: Literal["revolute", "prismatic"]
+    axis: np.ndarray
+    aligned: int | None
+    parent: int
+    idx_q: int
+    idx_v: int
+    placement_rotation: np.ndarray
+    placement_translation: np.ndarray
+    armature: float
+
+
+def _read_joints(model: pin.Model) -> tuple[JointSpec, ...]:
+    """Read and check every joint of ``model`` (raises :class:`UnsupportedJointError`)."""
+    specs = []
+    for jid in range(1, model.njoints):
+        joint = model.joints[jid]
+        shortname = joint.shortname()
+        name = model.names[jid]
+        if shortname in _ALIGNED:
+            kind, aligned = _ALIGNED[shortname]
+            axis = np.eye(3)[aligned]
+        elif shortname in _UNALIGNED:
+            kind, aligned = _UNALIGNED[shortname], None
+            axis = np.asarray(joint.extract().axis, dtype=float).reshape(3)
+            norm = float(np.linalg.norm(axis))
+            if not norm > 0.0:
+                raise UnsupportedJointError(name, jid, f"{shortname} with a zero axis")
+            axis = axis / norm
+        else:
+            raise UnsupportedJointError(name, jid, shortname)
+        if joint.nq != 1 or joint.nv != 1:
+            raise UnsupportedJointError(name, jid, f"{shortname} (nq={joint.nq}, nv={joint.nv})")
+        placement = model.jointPlacements[jid]
+        specs.append(
+            JointSpec(
+                id=jid,
+                name=name,
+                shortname=shortname,
+                kind=kind,
+                axis=axis,
+                aligned=aligned,
+                parent=int(model.parents[jid]),
+                idx_q=int(joint.idx_q),
+                idx_v=int(joint.idx_v),
+                placement_rotation=np.array(placement.rotation),
+                placement_translation=np.array(placement.translation),
+                armature=float(model.armature[joint.idx_v]),
+            )
+        )
+    return tuple(specs)
+
+
+# ----------------------------------------------------------------------------- spatial algebra
+# A placement is a pair (R, p): x_parent = R·x_child + p. Motions are (v, w), forces (f, n).
+
+_SXPair = tuple[ca.SX, ca.SX]
+
+
+def _skew(p: ca.SX) -> ca.SX:
+    """The matrix [p]× with [p]×·x = p × x."""
+    return ca.vertcat(
+        ca.horzcat(0, -p[2], p[1]),
+        ca.horzcat(p[2], 0, -p[0]),
+        ca.horzcat(-p[1], p[0], 0),
+    )
+
+
+def _joint_transform(joint: JointSpec, qi: ca.SX) -> _SXPair:
+    """The joint's own motion X_J(q_i): rotation about, or translation along, its axis."""
+    if joint.kind == "prismatic":
+        return ca.SX.eye(3), ca.SX(ca.DM(joint.axis)) * qi
+    c, s = ca.cos(qi), ca.sin(qi)
+    if joint.aligned is not None:
+        k = joint.aligned
+        i, j = (k + 1) % 3, (k + 2) % 3
+        rot = ca.SX.eye(3)
+        rot[i, i], rot[i, j], rot[j, i], rot[j, j] = c, -s, s, c
+    else:  # Rodrigues: R = I + sin q [a]× + (1 − cos q) [a]×²
+        k_mat = ca.DM(_skew_np(joint.axis))
+        rot = ca.SX.eye(3) + s * k_mat + (1 - c) * ca.DM(k_mat @ k_mat)
+    return rot, ca.SX.zeros(3, 1)
+
+
+def _skew_np(p: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+
+
+def _compose(a: _SXPair, b: _SXPair) -> _SXPair:
+    """(a·b): R = Ra·Rb, p = pa + Ra·pb."""
+    return a[0] @ b[0], a[1] + a[0] @ b[1]
+
+
+def _motion_act_inv(m: _SXPair, mot: _SXPair) -> _SXPair:
+    """m⁻¹ acting on a motion: (Rᵀ(v − p × w), Rᵀw)."""
+    rot, p = m
+    v, w = mot
+    return rot.T @ (v - ca.cross(p, w)), rot.T @ w
+
+
+def _force_act(m: _SXPair, frc: _SXPair) -> _SXPair:
+    """m acting on a force: (R f, R n + p × R f)."""
+    rot, p = m
+    rf = rot @ frc[0]
+    return rf, rot @ frc[1] + ca.cross(p, rf)
+
+
+def _motion_cross(m1: _SXPair, m2: _SXPair) -> _SXPair:
+    """m1 × m2 for motions: (w1 × v2 + v1 × w2, w1 × w2)."""
+    return ca.cross(m1[1], m2[0]) + ca.cross(m1[0], m2[1]), ca.cross(m1[1], m2[1])
+
+
+def _force_cross(m: _SXPair, frc: _SXPair) -> _SXPair:
+    """m ×* f for a motion m and a force f: (w × f, w × n + v × f)."""
+    return ca.cross(m[1], frc[0]), ca.cross(m[1], frc[1]) + ca.cross(m[0], frc[0])
+
+
+def _inertia_apply(inertia: pin.Inertia, mot: _SXPair) -> _SXPair:
+    """Spatial inertia times motion: f = m(v − c × w), n = I_c·w + c × f."""
+    mass = float(inertia.mass)
+    c = ca.DM(np.array(inertia.lever))
+    f = mass * (mot[0] - ca.cross(c, mot[1]))
+    return f, ca.DM(np.array(inertia.inertia)) @ mot[1] + ca.cross(c, f)
+
+
+def _act_inv_matrix(m: _SXPair) -> ca.SX:
+    """6×6 matrix of m⁻¹ acting on motions: [[Rᵀ, −Rᵀ[p]×], [0, Rᵀ]]."""
+    rt = m[0].T
+    return ca.vertcat(
+        ca.horzcat(rt, -rt @ _skew(m[1])),
+        ca.horzcat(ca.SX.zeros(3, 3), rt),
+    )
+
+
+def _subspace(joint: JointSpec) -> ca.DM:
+    """Motion subspace S (6×1) of the joint in its own frame."""
+    axis = joint.axis.reshape(3, 1)
+    zero = np.zeros((3, 1))
+    return ca.DM(np.vstack([axis, zero]) if joint.kind == "prismatic" else np.vstack([zero, axis]))
+
+
+# ----------------------------------------------------------------------------- the model
+
+
+@dataclass(frozen=True, eq=False)
+class LoopClosure:
+    """Point-coincidence loop closures, as CasADi functions of the joint state.
+
+    For k constraints the residual stacks, per constraint, the world position of anchor 1 minus
+    that of anchor 2: ``r(q) = [ᵒp₁ − ᵒp₂]`` (3k) [m]. ``J(q) = ∂r/∂q`` (3k × nv) is the
+    difference of the two point Jacobians in world axes (Pinocchio's ``LOCAL_WORLD_ALIGNED``
+    constraint Jacobian). The anchors' relative classical acceleration is
+    ``r̈ = J(q)·a + γ(q, v)`` [m/s²] with the drift ``γ = (∂(J·v)/∂q)·v``.
+
+    Attributes:
+        anchors: per constraint, ``((joint1, R1, p1), (joint2, R2, p2))`` with the anchor
+            placements in their joint frames.
+        residual: ``(q) -> r`` (3k).
+        jacobian: ``(q) -> J`` (3k × nv).
+        drift: ``(q, v) -> γ`` (3k), the acceleration of r at a = 0.
+        acceleration: ``(q, v, a) -> J·a + γ`` (3k).
+    """
+
+    anchors: tuple[tuple[tuple[int, np.ndarray, np.ndarray], ...], ...]
+    residual: ca.Function
+    jacobian: ca.Function
+    drift: ca.Function
+    acceleration: ca.Function
+
+    @property
+    def size(self) -> int:
+        """Number of scalar residuals (3 per constraint)."""
+        return 3 * len(self.anchors)
+
+
+@dataclass(frozen=True, eq=False)
+class SymbolicModel:
+    """CasADi ``SX`` mirror of a fixed-base revolute/prismatic ``pin.Model``.
+
+    Build it with :func:`build_symbolic`. All functions take column vectors in Pinocchio's
+    ordering (``idx_q``, ``idx_v``) and use the model's gravity at build time.
+
+    Attributes:
+        name: the model's name.
+        nq: size of q (equals nv).
+        nv: size of v.
+        joints: per joint 1 … njoints − 1, what was read from the model.
+        frame_names: names of ``model.frames``, by frame id.
+        rnea: ``(q, v, a) -> tau``: τ = M(q)·a + C(q, v)·v + g(q) [N·m or N], armature included
+            (``pin.rnea``).
+        mass_matrix: ``(q) -> M``, the full symmetric joint-space inertia matrix with the
+            armature on its diagonal (``pin.crba``, symmetrised).
+        nonlinear_effects: ``(q, v) -> h``: h = C(q, v)·v + g(q) (``pin.nonLinearEffects``).
+        gravity: ``(q) -> g``, the generalized gravity (``pin.computeGeneralizedGravity``).
+    """
+
+    name: str
+    nq: int
+    nv: int
+    joints: tuple[JointSpec, ...]
+    frame_names: tuple[str, ...]
+    rnea: ca.Function
+    mass_matrix: ca.Function
+    nonlinear_effects: ca.Function
+    gravity: ca.Function
+    _q: ca.SX = field(repr=False)
+    _v: ca.SX = field(repr=False)
+    _a: ca.SX = field(repr=False)
+    _oMi: tuple[_SXPair, ...] = field(repr=False)
+    _frames: tuple[tuple[int, np.ndarray, np.ndarray], ...] = field(repr=False)
+    _qdot_from_v: ca.DM = field(repr=False)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Names of ``model.joints``, by joint id (``"universe"`` first)."""
+        return ("universe", *(j.name for j in self.joints))
+
+    def frame_id(self, frame: int | str) -> int:
+        """The id of a frame given by id or name (raises :class:`UnknownFrameError`)."""
+        return _lookup("frame", frame, self.frame_names)
+
+    def joint_id(self, joint: int | str) -> int:
+        """The id of a joint given by id or name (raises :class:`UnknownFrameError`)."""
+        return _lookup("joint", joint, self.joint_names)
+
+    def frame_placement(self, frame: int | str) -> ca.Function:
+        """The world placement of a frame as a function of q.
+
+        Args:
+            frame: frame id or name in ``model.frames``.
+
+        Returns:
+            ``(q) -> (position, rotation)``: ᵒp_f (3×1) [m] and ᵒR_f (3×3), as
+            ``data.oMf[frame]`` after ``pin.framesForwardKinematics``.
+        """
+        fid = self.frame_id(frame)
+        parent, rot, p = self._frames[fid]
+        r_w, p_w = _compose(self._oMi[parent], (ca.DM(rot), ca.DM(p)))
+        return ca.Function(
+            f"frame_placement_{fid}",
+            [self._q],
+            [p_w, r_w],
+            ["q"],
+            ["position", "rotation"],
+        )
+
+    def closure(
+        self, constraints: Sequence[pin.RigidConstraintModel | tuple[Anchor, Anchor]]
+    ) -> LoopClosure:
+        """Residual, Jacobian and drift of point-coincidence loop closures.
+
+        Args:
+            constraints: each either a ``pin.RigidConstraintModel`` of type ``CONTACT_3D`` in
+                ``LOCAL_WORLD_ALIGNED`` (its ``joint1_id``, ``joint1_placement``, ``joint2_id``,
+                ``joint2_placement`` are read), or a pair of anchors, each a frame id or name
+                or a ``(joint id or name, pin.SE3 placement in that joint's frame)``.
+
+        Returns:
+            The :class:`LoopClosure` functions: residual r = ᵒp₁ − ᵒp₂ [m] per constraint,
+            stacked, its Jacobian, and its drift.
+
+        Raises:
+            UnsupportedConstraintError: a constraint of another type or reference frame, or
+                an entry that is neither a constraint model nor a pair of anchors.
+            UnknownFrameError: an anchor names a frame or joint the model does not have.
+        """
+        anchors = tuple(self._constraint_anchors(i, c) for i, c in enumerate(constraints))
+        if not anchors:
+            raise UnsupportedConstraintError(0, "no constraint given")
+        res = []
+        for pair in anchors:
+            points = [_compose(self._oMi[jid], (ca.DM(rot), ca.DM(p)))[1] for jid, rot, p in pair]
+            res.append(points[0] - points[1])
+        r = ca.vertcat(*res)
+        q, v, a = self._q, self._v, self._a
+        jac = ca.jacobian(r, q) @ self._qdot_from_v  # ṙ = ∂r/∂q · q̇, q̇ = P·v
+        gamma = ca.jacobian(jac @ v, q) @ (self._qdot_from_v @ v)
+        return LoopClosure(
+            anchors=anchors,
+            residual=ca.Function("closure_residual", [q], [r], ["q"], ["r"]),
+            jacobian=ca.Function("closure_jacobian", [q], [jac], ["q"], ["J"]),
+            drift=ca.Function("closure_drift", [q, v], [gamma], ["q", "v"], ["gamma"]),
+            acceleration=ca.Function(
+                "closure_acceleration", [q, v, a], [jac @ a + gamma], ["q", "v", "a"], ["rddot"]
+            ),
+        )
+
+    def _anchor(self, index: int, anchor: object) -> tuple[int, np.ndarray, np.ndarray]:
+        if isinstance(anchor, int | np.integer | str):
+            return self._frames[self.frame_id(anchor)]  # type: ignore[arg-type]
+        if (
+            isinstance(anchor, tuple)
+            and len(anchor) == 2
+            and isinstance(anchor[0], int | np.integer | str)
+            and isinstance(anchor[1], pin.SE3)
+        ):
+            jid = self.joint_id(anchor[0])  # type: ignore[arg-type]
+            return jid, np.array(anchor[1].rotation), np.array(anchor[1].translation)
+        raise UnsupportedConstraintError(
+            index,
+            f"an anchor must be a frame id or name or a (joint, pin.SE3) pair, not {anchor!r}",
+        )
+
+    def _constraint_anchors(
+        self, index: int, constraint: object
+    ) -> tuple[tuple[int, np.ndarray, np.ndarray], ...]:
+        if isinstance(constraint, pin.RigidConstraintModel):
+            if constraint.type != pin.ContactType.CONTACT_3D:
+                raise UnsupportedConstraintError(
+                    index, f"type {constraint.type} is not mirrored; expected CONTACT_3D"
+                )
+            if constraint.reference_frame != pin.ReferenceFrame.LOCAL_WORLD_ALIGNED:
+                raise UnsupportedConstraintError(
+                    index,
+                    f"reference frame {constraint.reference_frame} is not mirrored; "
+                    "expected LOCAL_WORLD_ALIGNED",
+                )
+            return (
+                self._anchor(index, (int(constraint.joint1_id), constraint.joint1_placement)),
+                self._anchor(index, (int(constraint.joint2_id), constraint.joint2_placement)),
+            )
+        if isinstance(constraint, tuple | list) and len(constraint) == 2:
+            return self._anchor(index, constraint[0]), self._anchor(index, constraint[1])
+        raise UnsupportedConstraintError(
+            index,
+            "expected a pin.RigidConstraintModel or a pair of anchors, "
+            f"got {type(constraint).__name__}",
+        )
+
+
+def _lookup(kind: str, key: int | str, names: Sequence[str]) -> int:
+    if isinstance(key, str):
+        if key in names:
+            return names.index(key)
+    elif isinstance(key, int | np.integer) and 0 <= int(key) < len(names):
+        return int(key)
+    raise UnknownFrameError(kind, key, names)
+
+
+def build_symbolic(model: pin.Model) -> SymbolicModel:
+    """Build the CasADi mirror of a fixed-base Pinocchio model.
+
+    Forward pass, for each joint i with parent λ(i) (in joint-id order, so parents first; the
+    joint's own velocity and acceleration are ``v[idx_v(i)]``, ``a[idx_v(i)]``):
+    ``λMi = jointPlacement_i · X_J(q_i)``, ``ᵒMi = ᵒMλ · λMi``,
+    ``v_i = iMλ·v_λ + S_i·v[i]``, ``a_i = iMλ·a_λ + S_i·a[i] + v_i × S_i·v[i]`` with
+    ``a_0 = −g`` (so gravity enters as a base acceleration),
+    ``f_i = I_i·a_i + v_i ×* I_i·v_i`` (spatial velocity [m/s, rad/s], acceleration
+    [m/s², rad/s²], force [N, N·m], all in joint i's frame). Backward pass:
+    ``τ[i] = S_iᵀ f_i + armature_i·a[i]``, ``f_λ += λMi·f_i``. The mass matrix comes from the
+    composite inertias ``Iᶜ_λ += λXi* · Iᶜ_i · iXλ`` and ``M[j, i] = S_jᵀ · jXi* · Iᶜ_i S_i``
+    for j on the path from i to the root (CRBA), with the armature on the diagonal.
+
+    Args:
+        model: a fixed-base model whose joints are all 1-dof revolute or prismatic.
+
+    Returns:
+        The :class:`SymbolicModel`.
+
+    Raises:
+        UnsupportedJointError: on the first joint of another type (free-flyer, spherical,
+            planar, continuous/unbounded, helical, mimic, composite …).
+    """
+    if not isinstance(model, pin.Model):
+        raise TypeError(f"model must be a pinocchio.Model, however it is {type(model).__name__}")
+    joints = _read_joints(model)
+    nq, nv = int(model.nq), int(model.nv)
+    q, v, a = ca.SX.sym("q", nq), ca.SX.sym("v", nv), ca.SX.sym("a", nv)
+    limi: list[_SXPair] = [(ca.SX.eye(3), ca.SX.zeros(3, 1))]
+    omi: list[_SXPair] = [(ca.SX.eye(3), ca.SX.zeros(3, 1))]
+    for joint in joints:
+        placement = (ca.DM(joint.placement_rotation), ca.DM(joint.placement_translation))
+        lmi = _compose(placement, _joint_transform(joint, q[joint.idx_q]))
+        limi.append(lmi)
+        omi.append(_compose(omi[joint.parent], lmi))
+
+    neg_g = np.concatenate([-np.array(model.gravity.linear), -np.array(model.gravity.angular)])
+    tau = _rnea(model, joints, limi, v, a, neg_g)
+    h = _rnea(model, joints, limi, v, None, neg_g)
+    g = _rnea(model, joints, limi, None, None, neg_g)
+    mass = _crba(model, joints, limi, nv)
+
+    perm = np.zeros((nq, nv))
+    for joint in joints:
+        perm[joint.idx_q, joint.idx_v] = 1.0
+    return SymbolicModel(
+        name=str(model.name),
+        nq=nq,
+        nv=nv,
+        joints=joints,
+        frame_names=tuple(f.name for f in model.frames),
+        rnea=ca.Function("rnea", [q, v, a], [tau], ["q", "v", "a"], ["tau"]),
+        mass_matrix=ca.Function("mass_matrix", [q], [mass], ["q"], ["M"]),
+        nonlinear_effects=ca.Function("nonlinear_effects", [q, v], [h], ["q", "v"], ["h"]),
+        gravity=ca.Function("gravity", [q], [g], ["q"], ["g"]),
+        _q=q,
+        _v=v,
+        _a=a,
+        _oMi=tuple(omi),
+        _frames=tuple(
+            (int(f.parentJoint), np.array(f.placement.rotation), np.array(f.placement.translation))
+            for f in model.frames
+        ),
+        _qdot_from_v=ca.DM(perm),
+    )
+
+
+def _rnea(
+    model: pin.Model,
+    joints: tuple[JointSpec, ...],
+    limi: list[_SXPair],
+    vel: ca.SX | None,
+    acc: ca.SX | None,
+    base_acc: np.ndarray,
+) -> ca.SX:
+    """τ by one RNEA pass; ``None`` stands for an identically zero v or a.
+
+    ``base_acc`` is the universe's spatial acceleration (linear, angular), −g for gravity.
+    """
+    zero = (ca.SX.zeros(3, 1), ca.SX.zeros(3, 1))
+    vels: list[_SXPair] = [zero]
+    accs: list[_SXPair] = [(ca.SX(ca.DM(base_acc[:3])), ca.SX(ca.DM(base_acc[3:])))]
+    forces: list[_SXPair] = [zero]
+    for joint in joints:
+        lmi = limi[joint.id]
+        s = _subspace(joint)
+        s_lin, s_ang = s[:3], s[3:]
+        vj = zero if vel is None else (s_lin * vel[joint.idx_v], s_ang * vel[joint.idx_v])
+        vp = _motion_act_inv(lmi, vels[joint.parent])
+        vi = (vp[0] + vj[0], vp[1] + vj[1])
+        ap = _motion_act_inv(lmi, accs[joint.parent])
+        cor = _motion_cross(vi, vj)
+        ai = (ap[0] + cor[0], ap[1] + cor[1])
+        if acc is not None:
+            ai = (ai[0] + s_lin * acc[joint.idx_v], ai[1] + s_ang * acc[joint.idx_v])
+        inertia = model.inertias[joint.id]
+        ia = _inertia_apply(inertia, ai)
+        bias = _force_cross(vi, _inertia_apply(inertia, vi))
+        vels.append(vi)
+        accs.append(ai)
+        forces.append((ia[0] + bias[0], ia[1] + bias[1]))
+    tau = ca.SX.zeros(len(joints), 1)
+    for joint in reversed(joints):
+        fi = forces[joint.id]
+        tau[joint.idx_v] = ca.dot(_subspace(joint), ca.vertcat(*fi))
+        if acc is not None and joint.armature != 0.0:
+            tau[joint.idx_v] += joint.armature * acc[joint.idx_v]
+        if joint.parent > 0:
+            fp = _force_act(limi[joint.id], fi)
+            prev = forces[joint.parent]
+            forces[joint.parent] = (prev[0] + fp[0], prev[1] + fp[1])
+    return tau
+
+
+def _crba(model: pin.Model, joints: tuple[JointSpec, ...], limi: list[_SXPair], nv: int) -> ca.SX:
+    """Joint-space inertia matrix by the composite rigid body algorithm (full, symmetric)."""
+    composite: list[ca.SX] = [ca.SX.zeros(6, 6)] + [
+        ca.SX(ca.DM(np.array(model.inertias[j.id].matrix()))) for j in joints
+    ]
+    mass = ca.SX.zeros(nv, nv)
+    by_id = {j.id: j for j in joints}
+    for joint in reversed(joints):  # children have larger ids: composite[i] is complete here
+        b = _act_inv_matrix(limi[joint.id])
+        if joint.parent > 0:
+            composite[joint.parent] += b.T @ composite[joint.id] @ b
+        force = composite[joint.id] @ _subspace(joint)
+        mass[joint.idx_v, joint.idx_v] = ca.dot(_subspace(joint), force) + joint.armature
+        child = joint
+        while child.parent > 0:
+            force = _act_inv_matrix(limi[child.id]).T @ force
+            child = by_id[child.parent]
+            entry = ca.dot(_subspace(child), force)
+            mass[child.idx_v, joint.idx_v] = entry
+            mass[joint.idx_v, child.idx_v] = entry
+    return mass
+
+
+# ----------------------------------------------------------------------------- batches, C code
+
+
+def batch(
+    fun: ca.Function,
+    n: int,
+    parallelization: Literal["serial", "thread"] = "serial",
+    max_threads: int = 2,
+) -> ca.Function:
+    """Evaluate ``fun`` on n samples at once (``Function.map``).
+
+    Every input and output gets n times its columns: sample k of q is column k of a (nq × n)
+    matrix; a matrix output such as M (nv × nv) becomes (nv × n·nv), samples side by side.
+
+    Args:
+        fun: any function of this module (or any CasADi function).
+        n: number of samples (≥ 1).
+        parallelization: ``"serial"`` (one loop) or ``"thread"`` (``max_threads`` threads).
+        max_threads: threads used by ``"thread"``.
+
+    Returns:
+        The mapped function.
+    """
+    if n < 1:
+        raise ValueError(f"n must be at least 1, however it is {n}")
+    if parallelization == "thread":
+        return fun.map(n, "thread", max_threads)
+    if parallelization != "serial":
+        raise ValueError(
+            f"parallelization must be 'serial' or 'thread', however it is {parallelization!r}"
+        )
+    return fun.map(n, "serial")
+
+
+@dataclass(frozen=True)
+class CompiledFunction:
+    """The outcome of :func:`compile_function`.
+
+    Attributes:
+        function: the compiled function (``casadi.external``), or the input function if
+            compilation was not possible.
+        compiled: whether ``function`` runs compiled C code.
+        from_cache: whether the shared library was already in the cache.
+        library: the shared library's path, or ``None``.
+        reason: why compilation was not possible (empty when compiled).
+    """
+
+    function: ca.Function
+    compiled: bool
+    from_cache: bool = False
+    library: Path | None = None
+    reason: str = ""
+
+
+def default_cache_dir() -> Path:
+    """``$XDG_CACHE_HOME/exo-pin``, or ``~/.cache/exo-pin`` when that variable is unset."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "exo-pin"
+
+
+_FLAGS: tuple[str, ...] = ("-O3", "-shared", "-fPIC")
+
+
+def compile_function(
+    fun: ca.Function,
+    *,
+    cache_dir: Path | str | None = None,
+    compiler: str = "gcc",
+    timeout_s: float = 600.0,
+) -> CompiledFunction:
+    """Generate C for ``fun``, compile it once, and load it with ``casadi.external``.
+
+    The library is ``<cache_dir>/<name>_<hash>.so``, the hash covering the generated source,
+    the compiler and its flags (``-O3 -shared -fPIC``), so a changed model recompiles and an
+    unchanged one loads from the cache. If no compiler is found (``shutil.which``), compilation
+    fails or the library cannot be loaded, a :class:`CompilationFallbackWarning` is issued and
+    ``fun`` itself is returned with ``compiled=False`` and the reason.
+
+    Args:
+        fun: the function to compile (e.g. ``batch(sym.rnea, 1000)``).
+        cache_dir: where libraries are kept (default :func:`default_cache_dir`).
+        compiler: the C compiler's name or path.
+        timeout_s: longest compilation allowed [s].
+
+    Returns:
+        The :class:`CompiledFunction`.
+    """
+    name = fun.name()
+    exe = shutil.which(compiler)
+    if exe is None:
+        return _fallback(fun, f"no C compiler {compiler!r} found on PATH")
+    try:
+        gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+        gen.add(fun)
+        source = gen.dump()
+    except RuntimeError as exc:  # e.g. a function that cannot be code-generated
+        return _fallback(fun, f"CasADi could not generate C for {name!r}: {exc}")
+    key = hashlib.sha256("\0".join([source, exe, *_FLAGS, ca.__version__]).encode()).hexdigest()[
+        :20
+    ]
+    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    library = folder / f"{name}_{key}.so"
+    from_cache = library.is_file()
+    if not from_cache:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
+                src = Path(tmp) / f"{name}.c"
+                src.write_text(source)
+                out = Path(tmp) / library.name
+                run = subprocess.run(
+                    [exe, *_FLAGS, "-o", str(out), str(src), "-lm"],
+                    capture_output=True,
+                    text=True,
+                    timeout=timeout_s,
+                    check=False,
+                )
+                if run.returncode != 0:
+                    tail = (run.stderr or run.stdout).strip()[-2000:]
+                    return _fallback(
+                        fun, f"{compiler} failed with exit status {run.returncode}: {tail}"
+                    )
+                os.replace(out, library)  # atomic: a concurrent process sees all or nothing
+        except (OSError, subprocess.SubprocessError) as exc:
+            return _fallback(fun, f"could not compile into {folder}: {exc}")
+    try:
+        loaded = ca.external(name, str(library))
+    except RuntimeError as exc:
+        return _fallback(fun, f"could not load {library}: {exc}")
+    return CompiledFunction(loaded, compiled=True, from_cache=from_cache, library=library)
+
+
+def compiled(fun: ca.Function, *, cache_dir: Path | str | None = None) -> ca.Function:
+    """``fun`` compiled to C (cached), or ``fun`` itself with a warning if that fails.
+
+    Shorthand for ``compile_function(fun, cache_dir=cache_dir).function``.
+    """
+    return compile_function(fun, cache_dir=cache_dir).function
+
+
+def _fallback(fun: ca.Function, reason: str) -> CompiledFunction:
+    warnings.warn(
+        f"using the uncompiled CasADi function {fun.name()!r}: {reason}",
+        CompilationFallbackWarning,
+        stacklevel=3,
+    )
+    return CompiledFunction(fun, compiled=False, reason=reason)
