@@ -38,13 +38,16 @@ class ClosureError(ExoPinError):
     Args:
         angles_deg: the actuated joint angles that were asked for, by name [deg].
         condition: the violated condition, in words and numbers.
+        when: where along a motion this happened (e.g. ``"at t = 0.52 s of gait.mot"``).
     """
 
-    def __init__(self, angles_deg: dict[str, float], condition: str) -> None:
+    def __init__(self, angles_deg: dict[str, float], condition: str, when: str = "") -> None:
         self.angles_deg = dict(angles_deg)
         self.condition = condition
+        self.when = when
         shown = ", ".join(f"{k} = {v:.4g} deg" for k, v in self.angles_deg.items())
-        super().__init__(f"the loops cannot close at {shown}: {condition}")
+        prefix = f"{when}: " if when else ""
+        super().__init__(f"{prefix}the loops cannot close at {shown}: {condition}")
 
 
 class StrokeError(ClosureError):

@@ -12,10 +12,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
+    from .dynamics import TorqueResult
     from .kinematics import LegPose
     from .workspace import WorkspaceResult
 
-__all__ = ["plot_angle_relations", "plot_workspace"]
+__all__ = ["plot_angle_relations", "plot_spring", "plot_torques", "plot_workspace"]
 
 
 def _pyplot() -> Any:
@@ -80,6 +81,64 @@ def plot_workspace(result: WorkspaceResult, path: str | Path) -> Path:
     fig.suptitle(
         f"Fig. 8: workspace of the spring deformation (x in [{vmin:.1f}, {vmax:.1f}] mm; "
         "hatched: CS outside its stroke; x does not depend on θ4)"
+    )
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_torques(result: TorqueResult, path: str | Path, title: str = "") -> Path:
+    """Human-joint torques over the cycle with and without the spring (the study's Fig. 12)."""
+    plt = _pyplot()
+    t = result.trajectory.time_s
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True, constrained_layout=True)
+    for i, (ax, name) in enumerate(
+        zip(axes, ("waist τ1", "hip τ2", "knee τ3", "ankle τ4"), strict=True)
+    ):
+        ax.plot(t, result.tau_nospring_Nm[:, i], "--", color="0.45", label="without spring")
+        ax.plot(
+            t,
+            result.tau_Nm[:, i],
+            color="C0",
+            label=f"with spring (k = {result.spring.k_N_per_mm:g} N/mm)",
+        )
+        ax.set_ylabel(f"{name} [N·m]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("time from heel strike [s]")
+    fig.suptitle(title or "Fig. 12: driving torques over the gait cycle")
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_spring(result: TorqueResult, path: str | Path, title: str = "") -> Path:
+    """Spring force and compression over the cycle (the study's Fig. 13)."""
+    plt = _pyplot()
+    t = result.trajectory.time_s
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True, constrained_layout=True)
+    a1.plot(t, result.spring_force_N, color="C3")
+    if result.spring_slack.any():
+        a1.plot(
+            t[result.spring_slack],
+            result.spring_force_N[result.spring_slack],
+            "x",
+            color="k",
+            label="slack (compression-only)",
+        )
+        a1.legend(fontsize=8)
+    a1.set_ylabel("spring force F [N]")
+    a1.grid(alpha=0.3)
+    a2.plot(t, result.spring_compression_m * 1000, color="C2")
+    a2.set_ylabel("compression x = L_ref − L [mm]")
+    a2.set_xlabel("time from heel strike [s]")
+    a2.grid(alpha=0.3)
+    fig.suptitle(
+        title
+        or f"Fig. 13: CS spring over the gait (k = {result.spring.k_N_per_mm:g} N/mm, "
+        f"F0 = {result.spring.F0_N:g} N)"
     )
     path = Path(path)
     fig.savefig(path, dpi=120)

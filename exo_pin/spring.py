@@ -1,0 +1,108 @@
+"""The CS spring law: ``F = F0 + k·(L_ref − L)``, pushing ``A5`` away from ``A6``.
+
+``k`` is kept in N/m inside; :meth:`SpringLaw.from_user` takes the study's N/mm at the edge.
+The compression-only variant ``F = max(0, F0 + k·(L_ref − L))`` models a spring in a tube
+that cannot pull; :meth:`SpringLaw.force` is exact (non-smooth) and reports where it is slack.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import ParameterError
+
+__all__ = ["SpringLaw"]
+
+
+def _number(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise ParameterError(f"{name} must be a number, however it is {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ParameterError(f"{name} must be finite, however it is {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class SpringLaw:
+    """A linear spring with preload, optionally compression-only.
+
+    Attributes:
+        k_N_per_m: stiffness [N/m] (≥ 0).
+        F0_N: preload, the force at ``L_ref`` [N].
+        reference_length_m: ``L_ref``, the CS length in the neutral posture [m].
+        compression_only: the spring cannot pull (``F ≥ 0``).
+    """
+
+    k_N_per_m: float
+    F0_N: float
+    reference_length_m: float
+    compression_only: bool = False
+
+    def __post_init__(self) -> None:
+        k = _number("the spring stiffness", self.k_N_per_m)
+        if k < 0:
+            raise ParameterError(
+                f"the spring stiffness must be >= 0, however it is {k / 1000:g} N/mm "
+                "(a negative spring would push the leg away from its neutral posture)"
+            )
+        _number("the spring preload F0", self.F0_N)
+        if _number("the spring reference length", self.reference_length_m) <= 0:
+            raise ParameterError(f"L_ref must be > 0 m, however it is {self.reference_length_m}")
+
+    @classmethod
+    def from_user(
+        cls,
+        stiffness_N_per_mm: object,
+        preload_N: object,
+        reference_length_m: float,
+        compression_only: bool = False,
+    ) -> SpringLaw:
+        """Build from the user-facing units (stiffness in N/mm, as in the study)."""
+        k = _number("the spring stiffness (N/mm)", stiffness_N_per_mm)
+        if k < 0:
+            raise ParameterError(
+                f"the spring stiffness must be >= 0 N/mm, however it is {k:g} N/mm"
+            )
+        return cls(
+            k * 1000.0, _number("the preload (N)", preload_N), reference_length_m, compression_only
+        )
+
+    @property
+    def k_N_per_mm(self) -> float:
+        """Stiffness in the study's unit [N/mm]."""
+        return self.k_N_per_m / 1000.0
+
+    def linear_force(self, length_m: ArrayLike) -> NDArray[np.float64]:
+        """``F0 + k·(L_ref − L)`` [N], whatever the sign."""
+        return self.F0_N + self.k_N_per_m * (self.reference_length_m - np.asarray(length_m, float))
+
+    def force(self, length_m: ArrayLike) -> NDArray[np.float64]:
+        """The spring force along the strut [N] (> 0 pushes ``A5`` away from ``A6``)."""
+        f = self.linear_force(length_m)
+        return np.maximum(f, 0.0) if self.compression_only else f
+
+    def slack(self, length_m: ArrayLike) -> NDArray[np.bool_]:
+        """Where a compression-only spring carries no load (the linear law would pull)."""
+        if not self.compression_only:
+            return np.zeros(np.shape(length_m), dtype=bool)
+        return self.linear_force(length_m) < 0.0
+
+    def energy(self, length_m: ArrayLike) -> NDArray[np.float64]:
+        """Stored energy ``U = −∫_{L_ref}^{L} F dL`` [J] (``½·k·x²`` for ``F0 = 0``)."""
+        x = self.reference_length_m - np.asarray(length_m, float)
+        if not self.compression_only:
+            return self.F0_N * x + 0.5 * self.k_N_per_m * x * x
+        if self.k_N_per_m == 0.0:
+            return np.maximum(self.F0_N, 0.0) * x
+        # Slack below x_s = −F0/k: U(x) = g(max(x, x_s)) − g(max(x_s, 0)), g = F0·x + ½·k·x².
+        x_s = -self.F0_N / self.k_N_per_m
+
+        def g(y: NDArray[np.float64] | float) -> NDArray[np.float64]:
+            return self.F0_N * np.asarray(y) + 0.5 * self.k_N_per_m * np.asarray(y) ** 2
+
+        return g(np.maximum(x, x_s)) - g(max(x_s, 0.0))
