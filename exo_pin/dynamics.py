@@ -33,6 +33,8 @@ __all__ = [
     "inverse_dynamics",
     "leg_torques",
     "passive_forces",
+    "spring_lever",
+    "work_per_joint",
 ]
 
 
@@ -168,6 +170,29 @@ def inverse_dynamics(
     if np.ndim(q) == 1:
         return u[0], lam[0]
     return u, lam
+
+
+def spring_lever(mech: Mechanism, q: ArrayLike) -> NDArray[np.float64]:
+    """The torque each newton of spring force takes off the actuated joints, ``(N, n_act)``.
+
+    ``u = u_nospring − F·c``: ``c`` is the actuated part of the solution of
+    ``[S Jᵀ][c; μ] = e_spring``. By virtual work it equals ``∂L/∂θ`` (the CS length's
+    sensitivity to the human joints) [m/rad]. Torques are affine in ``(k, F0)`` through it.
+    """
+    if mech.spring_joint is None:
+        raise ExoPinError("the mechanism declares no spring joint")
+    Q = np.atleast_2d(np.asarray(q, dtype=float))
+    n, nv = Q.shape
+    aidx = mech.actuated_idx
+    n_act = aidx.size
+    lhs = np.zeros((n, nv, nv))
+    lhs[:, aidx, np.arange(n_act)] = 1.0
+    data = mech.new_data()
+    for i in range(n):
+        lhs[i, :, n_act:] = loop_jacobian(mech, Q[i], data).T
+    rhs = np.zeros((n, nv, 1))
+    rhs[:, mech.idx_q(mech.spring_joint), 0] = 1.0
+    return np.linalg.solve(lhs, rhs)[:, :n_act, 0]
 
 
 @dataclass(frozen=True)

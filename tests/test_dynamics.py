@@ -224,3 +224,31 @@ def test_spring_energy_is_the_integral_of_its_force(leg):
         assert law.energy(L_ref) == pytest.approx(0.0, abs=1e-12)
     law = SpringLaw.from_user(2.0, 0.0, L_ref)
     assert law.energy(L_ref - 0.01) == pytest.approx(0.5 * 2000 * 0.01**2)
+
+
+def test_spring_lever_is_the_length_sensitivity(leg, result):
+    """Virtual work: the torque per newton of spring force is ∂L/∂θ (closed form, numerically)."""
+    from exo_pin.dynamics import spring_lever
+    from exo_pin.kinematics import closed_form
+
+    c = spring_lever(leg, result.motion.q[::10])
+    theta = result.trajectory.q_act[::10]
+    h = 1e-6
+    dL = np.stack(
+        [
+            (
+                closed_form(theta + h * e, leg.params).spring_length_m
+                - closed_form(theta - h * e, leg.params).spring_length_m
+            )
+            / (2 * h)
+            for e in np.eye(4)
+        ],
+        axis=-1,
+    )
+    np.testing.assert_allclose(c, dL, atol=1e-8)
+    # And u = u0 − F·c reproduces the torques with the spring.
+    np.testing.assert_allclose(
+        result.tau_Nm[::10],
+        result.tau_nospring_Nm[::10] - result.spring_force_N[::10, None] * c,
+        atol=1e-9,
+    )
