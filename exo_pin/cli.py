@@ -90,7 +90,363 @@ def _run_workspace(args: argparse.Namespace) -> int:
     return 0
 
 
-_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_add_urdf, _add_workspace]
+def _add_gait(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "gait",
+        help="read measured gait, find the cycle, fit the study's Fourier series (eq. 21)",
+        description="For each FILE (.mot/.sto/.gcd/.csv; none: the default normative gait "
+        "from gaitutils), print the columns, assumptions, cycle and fit quality, and write "
+        "DIR/<stem>_fourier.json, DIR/<stem>_fourier.csv and DIR/<stem>_fit.png.",
+    )
+    p.add_argument("files", nargs="*", metavar="FILE", help="gait files (default: normal.gcd)")
+    p.add_argument("--out", default="results", metavar="DIR", help="output folder (results)")
+    p.add_argument("--side", choices=("r", "l"), default="r", help="leg (default r)")
+    p.add_argument("--grf", default=None, metavar="FILE", help="OpenSim ground-reaction .mot")
+    p.add_argument(
+        "--heel-strikes",
+        nargs=2,
+        type=float,
+        default=None,
+        metavar=("T0", "T1"),
+        help="the cycle's two heel strikes [s]",
+    )
+    p.add_argument(
+        "--stride-time",
+        type=float,
+        default=None,
+        metavar="S",
+        help="stride time of a normalised cycle [s] (default: the file's, else 1.1 s)",
+    )
+    p.add_argument("--order", type=int, default=None, metavar="N", help="one order for all")
+    p.add_argument("--max-order", type=int, default=8, metavar="N", help="order cap (8)")
+    p.add_argument(
+        "--rmse-target-deg",
+        type=float,
+        default=0.5,
+        metavar="DEG",
+        help="a chosen order's RMSE must be below this (0.5)",
+    )
+    p.add_argument(
+        "--r2-min",
+        type=float,
+        default=0.95,
+        metavar="R2",
+        help="a chosen order's R² must reach this (0.95; 0: RMSE rule alone)",
+    )
+    p.add_argument("--fit-omega", action="store_true", help="also fit w (default w = 2π/T)")
+    p.add_argument(
+        "--model",
+        default="auto",
+        choices=("auto", "gait10dof18musc", "gait2354", "gait2392", "rajagopal"),
+        help="OpenSim model conventions of a .mot/.sto (default: detect)",
+    )
+    p.add_argument(
+        "--threshold-n",
+        type=float,
+        default=20.0,
+        metavar="N",
+        help="GRF contact threshold [N] (20)",
+    )
+    p.add_argument(
+        "--no-grf-search", action="store_true", help="do not look for a sibling *_grf.mot"
+    )
+    p.add_argument(
+        "--columns",
+        default=None,
+        metavar="MAP",
+        help="CSV columns, e.g. hip=HipFlex,knee=KneeFlex,ankle=AnkleDF[,pelvis=PelvisTilt]",
+    )
+    p.add_argument("--time-column", default="time", help="CSV time column (time)")
+    p.add_argument(
+        "--time-kind",
+        choices=("auto", "seconds", "cycle"),
+        default="auto",
+        help="the time column: seconds, one cycle, or auto (0…1 or 0…100: a cycle)",
+    )
+    p.add_argument("--units", choices=("deg", "rad"), default="deg", help="CSV angle units")
+    p.add_argument(
+        "--flip", default="", metavar="LIST", help="CSV quantities to negate, e.g. knee,pelvis"
+    )
+    p.set_defaults(func=_run_gait)
+
+
+def _run_gait(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    from .errors import ParameterError
+    from .gait import JOINT_LABELS, CsvLayout, fit_gait, load_gait
+    from .gait.plot import plot_fit
+    from .gait.trial import default_gait_path
+
+    files = [Path(f) for f in args.files] or [default_gait_path()]
+    if len(files) > 1 and (args.grf or args.heel_strikes):
+        raise ParameterError("--grf and --heel-strikes apply to a single FILE")
+    layout = None
+    if args.columns:
+        pairs = [item.split("=", 1) for item in args.columns.split(",") if item.strip()]
+        if any(len(pair) != 2 for pair in pairs):
+            raise ParameterError(
+                f"--columns must be name=column pairs, however it is {args.columns!r}"
+            )
+        layout = CsvLayout(
+            columns={k.strip(): v.strip() for k, v in pairs},
+            time_column=args.time_column,
+            units=args.units,
+            flip=tuple(s.strip() for s in args.flip.split(",") if s.strip()),
+        )
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    stems = [f.stem for f in files]
+    for path in files:
+        stem = path.stem if stems.count(path.stem) == 1 else f"{path.stem}_{path.suffix[1:]}"
+        trial, cycle = load_gait(
+            path,
+            args.side,
+            grf=args.grf,
+            heel_strikes=args.heel_strikes,
+            stride_time_s=args.stride_time,
+            model=args.model,
+            csv_layout=layout,
+            time_is_cycle={"auto": None, "seconds": False, "cycle": True}[args.time_kind],
+            grf_threshold_n=args.threshold_n,
+            find_grf=not args.no_grf_search,
+        )
+        fit = fit_gait(
+            trial,
+            cycle,
+            order=args.order,
+            max_order=args.max_order,
+            rmse_target_deg=args.rmse_target_deg,
+            r2_min=args.r2_min,
+            fit_omega=args.fit_omega,
+        )
+        print(f"gait: {trial.source} (side {trial.side})")
+        print("  columns: " + ", ".join(f"{q} = {c}" for q, c in trial.columns.items()))
+        print("  assumptions:")
+        for text in trial.assumptions:
+            print(f"    - {text}")
+        print(f"  cycle: {cycle.describe()}")
+        print(f"  fit (eq. 21) on {fit.n_samples} samples: {fit.criterion}")
+        print(f"    {'joint':<10} {'order':>5} {'RMSE [deg]':>11} {'max [deg]':>10} {'R²':>9}")
+        for j, label in enumerate(JOINT_LABELS):
+            print(
+                f"    {label:<10} {fit.orders[j]:>5} {fit.rmse_deg[j]:>11.3f} "
+                f"{fit.max_error_deg[j]:>10.3f} {fit.r2[j]:>9.5f}"
+            )
+        record = fit.to_dict()
+        record["columns"] = dict(trial.columns)
+        record["assumptions"] = list(trial.assumptions)
+        record["cycle"] = {
+            "start_s": cycle.start_s,
+            "end_s": cycle.end_s,
+            "period_s": cycle.period_s,
+            "method": cycle.method,
+            "events_s": {k: list(v) for k, v in cycle.events_s.items()},
+        }
+        json_path = out / f"{stem}_fourier.json"
+        csv_path = out / f"{stem}_fourier.csv"
+        json_path.write_text(json.dumps(record, indent=2, ensure_ascii=False) + "\n")
+        csv_path.write_text(fit.to_csv())
+        png_path = plot_fit(trial, cycle, fit, out / f"{stem}_fit.png")
+        for written in (json_path, csv_path, png_path):
+            print(f"  wrote {written}")
+    return 0
+
+
+def _add_torques(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("torques", help="driving torques over a gait cycle (Figs. 12-13)")
+    p.add_argument(
+        "--gait",
+        default=None,
+        help="gait file (.mot/.sto/.gcd/.csv); default: "
+        "the normative curves shipped with gaitutils",
+    )
+    p.add_argument("--side", default="r", choices=("r", "l"), help="which leg (default r)")
+    p.add_argument(
+        "--stiffness",
+        type=_number_arg("N/mm"),
+        default=None,
+        help="CS stiffness [N/mm] (default: the parameter file's, 2 N/mm)",
+    )
+    p.add_argument(
+        "--preload", type=_number_arg("N"), default=None, help="CS preload F0 [N] (default 0)"
+    )
+    p.add_argument(
+        "--compression-only",
+        action="store_true",
+        help="the spring cannot pull: F = max(0, F0 + k·(L_ref − L))",
+    )
+    p.add_argument("--samples", type=int, default=None, help="samples per cycle (default 100)")
+    p.add_argument("--out", default="results", help="output folder (default results/)")
+    p.set_defaults(func=_run_torques)
+
+
+def _number_arg(unit: str) -> Callable[[str], float]:
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number in {unit}, got {text!r}") from None
+        if value != value or value in (float("inf"), float("-inf")):
+            raise argparse.ArgumentTypeError(f"expected a finite number in {unit}, got {text!r}")
+        return value
+
+    return parse
+
+
+def _run_torques(args: argparse.Namespace) -> int:
+    import json
+    import time
+    from pathlib import Path
+
+    import numpy as np
+
+    from . import plots
+    from .gait.plot import plot_fit
+    from .kinematics import closed_form
+    from .model import load_leg
+    from .spring import SpringLaw
+    from .torques import (
+        CSV_COLUMNS,
+        DEFAULT_SAMPLES,
+        csv_table,
+        format_summary,
+        load_gait_input,
+        run_torque_study,
+    )
+
+    t0 = time.perf_counter()
+    out = Path(args.out)
+    print(
+        f"[1/4] reading and fitting the gait: {args.gait or 'default (gaitutils normal.gcd)'}",
+        flush=True,
+    )
+    gait = load_gait_input(args.gait, side=args.side)
+    mech = load_leg()
+    params = mech.params
+    assert params is not None
+    k = params.k_N_per_mm if args.stiffness is None else args.stiffness
+    f0 = params.F0_N if args.preload is None else args.preload
+    spring = SpringLaw.from_user(
+        k, f0, float(mech.spring_reference_length_m), compression_only=args.compression_only
+    )
+    n = DEFAULT_SAMPLES if args.samples is None else args.samples
+    print(f"[2/4] closing the loops and solving the torques at {n} samples", flush=True)
+    study = run_torque_study(gait, spring, n_samples=n, mech=mech)
+    out.mkdir(parents=True, exist_ok=True)
+    print("[3/4] writing the table and the summary", flush=True)
+    csv_path = out / "torques.csv"
+    np.savetxt(
+        csv_path,
+        csv_table(study.result),
+        delimiter=",",
+        header=",".join(CSV_COLUMNS),
+        comments="",
+        fmt="%.10g",
+    )
+    summary = dict(study.summary)
+    summary["gait"] = {
+        "source": gait.source,
+        "side": gait.trial.side,
+        "cycle": gait.cycle.describe(),
+        "assumptions": list(gait.trial.assumptions),
+        "fourier_orders": list(gait.fit.orders),
+        "fourier_rmse_deg": [float(v) for v in gait.fit.rmse_deg],
+    }
+    summary["parameters"] = {
+        "params_file": str(mech.loops_path or ""),
+        **{k_: getattr(params, k_) for k_ in params.names()},
+    }
+    summary["conventions"] = (
+        "study frame: x forward, y down; torques positive in the direction "
+        "of positive joint angle; pin forces: rear chain on front chain"
+    )
+    json_path = out / "summary.json"
+    json_path.write_text(json.dumps(summary, indent=2) + "\n")
+    print("[4/4] drawing the figures", flush=True)
+    r = study.result
+    pose = closed_form(r.trajectory.q_act, params)
+    pngs = [
+        plots.plot_torques(r, out / "torques.png"),
+        plots.plot_spring(r, out / "spring.png"),
+        plots.plot_angle_relations(
+            pose, out / "angle_relations.png", title="α, β, β1 along the gait cycle"
+        ),
+        plot_fit(gait.trial, gait.cycle, gait.fit, out / "gait_fit.png"),
+    ]
+    print()
+    print(format_summary(study))
+    print()
+    for path in (csv_path, json_path, *pngs):
+        print(f"wrote {path}")
+    print(f"done in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def _add_export(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "export",
+        help="export the mechanism to MJCF (MuJoCo), loops as <equality><connect>",
+        description="Write the leg (or --urdf with its loop declaration) as MJCF: one body per "
+        "joint, nested as in the model, with its placement, axis and inertia, gravity, and one "
+        "site-to-site <connect> per declared loop. An existing FILE is kept unless --force.",
+    )
+    p.add_argument("--mjcf", required=True, metavar="FILE", help="the MJCF file to write")
+    p.add_argument("--urdf", default=None, metavar="FILE", help="a URDF (default: the leg)")
+    p.add_argument(
+        "--loops",
+        default=None,
+        metavar="FILE",
+        help="its loop declaration (default: <urdf stem>.loops.json beside it)",
+    )
+    p.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
+    p.set_defaults(func=_run_export)
+
+
+def _run_export(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .errors import ParameterError
+    from .export import ExportError, write_mjcf
+    from .model import load_leg, load_mechanism
+
+    if args.loops and not args.urdf:
+        raise ParameterError("--loops needs --urdf (the default leg comes with its own loops)")
+    target = Path(args.mjcf)
+    if target.exists() and not args.force:
+        raise ExportError(f"{target} exists; pass --force to overwrite it")
+    mech = load_mechanism(args.urdf, args.loops) if args.urdf else load_leg()
+    path = write_mjcf(mech, target, overwrite=args.force)
+    loops = ", ".join(lp.name for lp in mech.loops)
+    print(
+        f"wrote {path}: {mech.model.njoints - 1} bodies and joints, "
+        f"{len(mech.loops)} connect constraints ({loops})"
+    )
+    try:
+        import mujoco
+    except ImportError:
+        print("  mujoco is not installed: the file was not compiled (it is in the dev extra)")
+        return 0
+    try:
+        mj_model = mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as exc:
+        raise ExportError(f"wrote {path}, but MuJoCo cannot compile it: {exc}") from None
+    print(
+        f"  MuJoCo {mujoco.__version__} compiles it: {mj_model.nbody - 1} bodies, "
+        f"{mj_model.njnt} joints, {mj_model.neq} equalities, "
+        f"total mass {mujoco.mj_getTotalmass(mj_model):.6g} kg"
+    )
+    return 0
+
+
+_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
+    _add_urdf,
+    _add_workspace,
+    _add_gait,
+    _add_torques,
+    _add_export,
+]
 
 
 def build_parser() -> argparse.ArgumentParser:
