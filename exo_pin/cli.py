@@ -278,6 +278,12 @@ def _add_torques(sub: argparse._SubParsersAction) -> None:
         help="the spring cannot pull: F = max(0, F0 + k·(L_ref − L))",
     )
     p.add_argument("--samples", type=int, default=None, help="samples per cycle (default 100)")
+    p.add_argument("--params", default=None, help="parameter TOML (default: urdf/exo_leg.toml)")
+    p.add_argument(
+        "--no-stroke-check",
+        action="store_true",
+        help="compute even where the CS leaves its stroke [l7, l6 + l7] (reported)",
+    )
     p.add_argument("--out", default="results", help="output folder (default results/)")
     p.set_defaults(func=_run_torques)
 
@@ -323,7 +329,7 @@ def _run_torques(args: argparse.Namespace) -> int:
         flush=True,
     )
     gait = load_gait_input(args.gait, side=args.side)
-    mech = load_leg()
+    mech = load_leg(args.params)
     params = mech.params
     assert params is not None
     k = params.k_N_per_mm if args.stiffness is None else args.stiffness
@@ -333,7 +339,9 @@ def _run_torques(args: argparse.Namespace) -> int:
     )
     n = DEFAULT_SAMPLES if args.samples is None else args.samples
     print(f"[2/4] closing the loops and solving the torques at {n} samples", flush=True)
-    study = run_torque_study(gait, spring, n_samples=n, mech=mech)
+    study = run_torque_study(
+        gait, spring, n_samples=n, mech=mech, check_stroke=not args.no_stroke_check
+    )
     out.mkdir(parents=True, exist_ok=True)
     print("[3/4] writing the table and the summary", flush=True)
     csv_path = out / "torques.csv"
@@ -366,7 +374,7 @@ def _run_torques(args: argparse.Namespace) -> int:
     json_path.write_text(json.dumps(summary, indent=2) + "\n")
     print("[4/4] drawing the figures", flush=True)
     r = study.result
-    pose = closed_form(r.trajectory.q_act, params)
+    pose = closed_form(r.trajectory.q_act, params, check=False)
     pngs = [
         plots.plot_torques(r, out / "torques.png"),
         plots.plot_spring(r, out / "spring.png"),
@@ -462,6 +470,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_HINTS = {
+    "StrokeError": "the gait stretches or compresses the CS beyond its stroke: move the CS pin "
+    "(a5_mm in a copy of urdf/exo_leg.toml, passed with --params), or pass --no-stroke-check "
+    "to compute anyway and see where it happens",
+    "ClosureError": "the rear link cannot reach the knee for these angles: check the gait's "
+    "angle conventions (exo-pin gait FILE shows the mapping) or the leg's lengths",
+}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``exo-pin`` console script."""
     args = build_parser().parse_args(argv)
@@ -469,6 +486,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except ExoPinError as exc:
         print(f"exo-pin {args.command}: error: {exc}", file=sys.stderr)
+        hint = _HINTS.get(type(exc).__name__)
+        if hint and args.command in ("torques", "optimise", "view"):
+            print(f"  hint: {hint}", file=sys.stderr)
         return 2
 
 

@@ -103,8 +103,21 @@ def run_torque_study(
     *,
     n_samples: int = DEFAULT_SAMPLES,
     mech: Mechanism | None = None,
+    check_stroke: bool = True,
 ) -> TorqueStudy:
-    """Sample the gait, close the loops, solve the torques with and without the spring."""
+    """Sample the gait, close the loops, solve the torques with and without the spring.
+
+    Args:
+        gait: the fitted gait.
+        spring: the CS spring law (default: the parameter file's ``k``, ``F0``).
+        n_samples: samples per cycle.
+        mech: the leg (default the committed one).
+        check_stroke: stop when the CS leaves its stroke ``[l7, l6 + l7]``; with ``False`` the
+            torques are computed anyway and the samples outside are reported in the summary.
+
+    Raises:
+        ClosureError, StrokeError: the gait leaves the workspace (names the time and angles).
+    """
     mech = mech if mech is not None else load_leg()
     if spring is None:
         assert mech.params is not None
@@ -112,8 +125,14 @@ def run_torque_study(
             mech.params.k_N_per_mm, mech.params.F0_N, float(mech.spring_reference_length_m)
         )
     traj = sample_cycle(gait.fit, n_samples)
-    result = leg_torques(mech, traj, spring)
-    return TorqueStudy(gait, mech, result, summarise(result, gait.fit.period_s))
+    result = leg_torques(mech, traj, spring, check_limits=check_stroke)
+    summary = summarise(result, gait.fit.period_s)
+    assert mech.params is not None
+    lo, hi = mech.params.stroke_m
+    outside = (result.spring_length_m < lo) | (result.spring_length_m > hi)
+    summary["spring"]["out_of_stroke_fraction"] = float(np.mean(outside))
+    summary["spring"]["out_of_stroke_times_s"] = [float(v) for v in traj.time_s[outside]]
+    return TorqueStudy(gait, mech, result, summary)
 
 
 def _change_pct(new: float, old: float) -> float | None:
@@ -245,6 +264,13 @@ def format_summary(study: TorqueStudy, progress: Callable[[str], None] | None = 
                 if sp["slack_times_s"]
                 else ""
             )
+        )
+    if sp.get("out_of_stroke_fraction"):
+        times = sp["out_of_stroke_times_s"]
+        lines.append(
+            f"WARNING: the CS is outside its stroke over {sp['out_of_stroke_fraction']:.1%} "
+            f"of the cycle (t = {times[0]:.3f} … {times[-1]:.3f} s): this gait does not "
+            "fit the exoskeleton as built (stroke check disabled)"
         )
     pf = s["pin_forces"]
     lines.append(
