@@ -448,12 +448,316 @@ def _run_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_view(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "view",
+        help="watch the leg walk in meshcat (loopback server), or write it as one HTML page",
+        description="Play one gait cycle of the leg in meshcat, seen from the side, both loops "
+        "closed, the CS coloured by its spring force (legend in the scene). Without --html: "
+        "serve it on 127.0.0.1 only, print the URL and play until Ctrl-C. With --html FILE: "
+        "write a self-contained page that plays offline (FILE#frame=I opens it paused at "
+        "sample I); an existing FILE is kept unless --force.",
+    )
+    p.add_argument(
+        "--gait",
+        default=None,
+        metavar="FILE",
+        help="gait file (.mot/.sto/.gcd/.csv); default: the normative curves of gaitutils",
+    )
+    p.add_argument(
+        "--stiffness",
+        type=_number_arg("N/mm"),
+        default=None,
+        metavar="N_PER_MM",
+        help="CS stiffness [N/mm] (default: the parameter file's, 2 N/mm)",
+    )
+    p.add_argument("--html", default=None, metavar="FILE", help="write this page, no server")
+    p.add_argument("--samples", type=int, default=60, metavar="N", help="samples (default 60)")
+    p.add_argument("--force", action="store_true", help="overwrite the --html FILE if it exists")
+    p.add_argument(
+        "--port", type=int, default=None, help="web port of the live viewer (default 7000+)"
+    )
+    p.set_defaults(func=_run_view)
+
+
+def _view_trajectory(args: argparse.Namespace) -> tuple[object, object, object, object, str]:
+    """THE MOTION THAT ``exo-pin view`` SHOWS: the one function to re-point at another pipeline.
+
+    Returns:
+        ``(mech, q, times_s, spring_force_N, source_label)``: the leg (``Mechanism``), its
+        assembled configurations ``(N, nq)``, their times ``(N,)`` [s] over one cycle sampled
+        uniformly on ``[0, T)``, the CS spring force ``(N,)`` [N] (> 0 compression) and a
+        line saying where the motion came from. Today: the torque study's closed motion and
+        spring force (``exo_pin.torques``); when that pipeline cannot be imported, the demo
+        motion of :func:`exo_pin.view.leg_trajectory_demo` with ``F = F0 + k·(L_ref − L)``.
+    """
+    from pathlib import Path
+
+    from .errors import ParameterError
+    from .model import load_leg
+
+    mech = load_leg()
+    params = mech.params
+    assert params is not None and mech.spring_joint is not None
+    k = params.k_N_per_mm if args.stiffness is None else args.stiffness
+    try:
+        from .spring import SpringLaw
+        from .torques import load_gait_input, run_torque_study
+    except ImportError as exc:
+        if args.gait:
+            raise ParameterError(
+                f"--gait needs the gait and torque pipeline, which cannot be imported ({exc})"
+            ) from None
+        from .view import leg_trajectory_demo
+
+        q, times_s = leg_trajectory_demo(mech, args.samples)
+        length_m = q[:, mech.idx_q(mech.spring_joint)]
+        force = params.F0_N + 1000.0 * k * (float(mech.spring_reference_length_m) - length_m)
+        return mech, q, times_s, force, f"demo motion (no gait pipeline: {exc})"
+    gait = load_gait_input(args.gait)
+    spring = SpringLaw.from_user(k, params.F0_N, float(mech.spring_reference_length_m))
+    result = run_torque_study(gait, spring, n_samples=args.samples, mech=mech).result
+    label = f"{Path(str(gait.source)).name} gait cycle (exo_pin.torques)"
+    return mech, result.motion.q, result.trajectory.time_s, result.spring_force_N, label
+
+
+def _run_view(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    import numpy as np
+
+    from .view import LegAnimation, OutputExistsError
+
+    if args.html and Path(args.html).exists() and not args.force:
+        raise OutputExistsError(Path(args.html))  # before the work, not after
+    mech, q, times_s, force, label = _view_trajectory(args)
+    t = np.asarray(times_s, dtype=float)
+    step = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    k = mech.params.k_N_per_mm if args.stiffness is None else args.stiffness
+    anim = LegAnimation(
+        mech,
+        q,
+        t,
+        np.asarray(force, dtype=float),
+        period_s=float(t[-1] - t[0]) + step,  # samples cover [0, T): sample 0 follows the last
+        caption=f"{label}; k = {k:g} N/mm",
+    )
+    f = anim.spring_force_N
+    assert f is not None
+    print(f"motion: {label}, {anim.n_samples} samples over {anim.period_s:.3g} s")
+    print(f"CS spring force (k = {k:g} N/mm): {f.min():+.1f} … {f.max():+.1f} N (+ = compression)")
+    if args.html:
+        path = anim.write_html(args.html, overwrite=args.force)
+        size_mb = path.stat().st_size / 1e6
+        print(f"wrote {path} ({size_mb:.1f} MB; plays offline; {path.name}#frame=I stops at I)")
+        return 0
+    anim.live(port=args.port)
+    return 0
+
+
+def _add_optimise(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "optimise", help="optimise the CS spring (stiffness, preload, pin) over a gait"
+    )
+    p.add_argument("--gait", default=None, help="gait file; default the gaitutils normal curves")
+    p.add_argument("--side", default="r", choices=("r", "l"), help="which leg (default r)")
+    p.add_argument(
+        "--objective",
+        default="rms",
+        choices=("rms", "peak", "work"),
+        help="rms: sqrt(mean Σ w_i τ_i²) [N·m] (default); peak: max |τ_i| [N·m]; "
+        "work: the wearer's positive work per cycle [J]",
+    )
+    p.add_argument("--vary", default="k,F0", help="design variables among k,F0,a5 (default k,F0)")
+    p.add_argument("--weights", default=None, help="joint weights w1,w2,w3,w4 (default 1,1,1,1)")
+    p.add_argument("--compression-only", action="store_true", help="the spring cannot pull")
+    p.add_argument("--k-bounds", default=None, help="stiffness bounds lo,hi [N/mm]")
+    p.add_argument("--F0-bounds", default=None, help="preload bounds lo,hi [N]")
+    p.add_argument("--a5-bounds", default=None, help="CS pin bounds lo,hi [mm]")
+    p.add_argument("--force-max", type=_number_arg("N"), default=None, help="largest |F| [N]")
+    p.add_argument("--samples", type=int, default=None, help="samples per cycle (default 100)")
+    p.add_argument("--params", default=None, help="parameter TOML (default: urdf/exo_leg.toml)")
+    p.add_argument(
+        "--no-stroke-check", action="store_true", help="compute even where the CS leaves its stroke"
+    )
+    p.add_argument("--out", default="results", help="output folder (default results/)")
+    p.set_defaults(func=_run_optimise)
+
+
+def _pair(text: str | None, option: str, unit: str) -> tuple[float, float] | None:
+    from .errors import ParameterError
+
+    if text is None:
+        return None
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise ParameterError(f"{option} takes two numbers lo,hi in {unit}, got {text!r}") from None
+    if not lo <= hi:
+        raise ParameterError(f"{option}: lo must not exceed hi, got {lo:g} > {hi:g} {unit}")
+    return lo, hi
+
+
+def _run_optimise(args: argparse.Namespace) -> int:
+    import dataclasses
+    import json
+    import time
+    from pathlib import Path
+
+    import numpy as np
+
+    from .design import DesignBounds
+    from .errors import ParameterError
+    from .model import load_leg
+    from .optimise import objective_curve, parse_vary, run_spring_design
+    from .plots import plot_objective_curve
+    from .torques import DEFAULT_SAMPLES, load_gait_input
+
+    t0 = time.perf_counter()
+    vary = parse_vary(args.vary)
+    weights = None
+    if args.weights is not None:
+        try:
+            weights = np.array([float(v) for v in args.weights.split(",")])
+        except ValueError:
+            raise ParameterError(
+                f"--weights takes 4 numbers w1,w2,w3,w4, got {args.weights!r}"
+            ) from None
+    print(
+        f"[1/3] reading and fitting the gait: {args.gait or 'default (gaitutils normal.gcd)'}",
+        flush=True,
+    )
+    gait = load_gait_input(args.gait, side=args.side)
+    mech = load_leg(args.params)
+    assert mech.params is not None
+    bounds = DesignBounds.from_params(mech.params)
+    kb = _pair(args.k_bounds, "--k-bounds", "N/mm")
+    if kb:
+        bounds = dataclasses.replace(bounds, k_min_N_per_m=kb[0] * 1000, k_max_N_per_m=kb[1] * 1000)
+    fb = _pair(args.F0_bounds, "--F0-bounds", "N")
+    if fb:
+        bounds = dataclasses.replace(bounds, F0_min_N=fb[0], F0_max_N=fb[1])
+    if args.force_max is not None:
+        bounds = dataclasses.replace(bounds, F_max_N=args.force_max)
+    ab = _pair(args.a5_bounds, "--a5-bounds", "mm")
+    a5b = (ab[0] / 1000, ab[1] / 1000) if ab else None
+    n = DEFAULT_SAMPLES if args.samples is None else args.samples
+    print(
+        f"[2/3] optimising {', '.join(vary)} for the {args.objective} objective at {n} samples"
+        + (" (through the CasADi mirror: about a second)" if "a5" in vary else ""),
+        flush=True,
+    )
+    study = run_spring_design(
+        gait,
+        objective=args.objective,
+        vary=vary,
+        compression_only=args.compression_only,
+        n_samples=n,
+        weights=weights,
+        bounds=bounds,
+        a5_bounds_m=a5b,
+        mech=mech,
+        check_stroke=not args.no_stroke_check,
+    )
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    print("[3/3] writing the record and the figure", flush=True)
+    record = study.record()
+    record["gait"] = {
+        "source": gait.source,
+        "side": gait.trial.side,
+        "n_samples": n,
+        "period_s": gait.fit.period_s,
+    }
+    record["bounds"] = {
+        "k_N_per_mm": [bounds.k_min_N_per_m / 1000, bounds.k_max_N_per_m / 1000],
+        "F0_N": [bounds.F0_min_N, bounds.F0_max_N],
+        "F_max_N": bounds.F_max_N,
+    }
+    json_path = out / "optimise.json"
+    json_path.write_text(json.dumps(record, indent=2) + "\n")
+    ks, vals = objective_curve(study)
+    png = plot_objective_curve(
+        ks,
+        vals,
+        objective=study.objective,
+        unit=study.unit,
+        k_opt_N_per_mm=study.k_N_per_m / 1000,
+        value_opt=study.objective_value,
+        study_points={
+            "study k = 2 N/mm (F0 = 0)": (2.0, study.objective_at_k2),
+            "study optimum k = 5.7995 N/mm (F0 = 0)": (5.7995, study.objective_at_k5_7995),
+        },
+        F0_N=study.F0_N,
+        path=out / "optimise.png",
+    )
+    u = study.unit
+    print()
+    print(f"objective: {study.objective} [{u}] over {gait.source} ({n} samples)")
+    if not study.no_spring_helps:
+        print("no spring lowers the objective on this gait: the optimum is k = 0 (no spring)")
+    print(
+        f"optimum:   k = {study.k_N_per_m / 1000:.4f} N/mm, F0 = {study.F0_N:.2f} N"
+        + (
+            f", a5 = {study.a5_m * 1000:.2f} mm"
+            if "a5" in vary
+            else f" (a5 = {study.a5_m * 1000:g} mm fixed)"
+        )
+        + ("" if "F0" in vary else " (F0 fixed)")
+    )
+    print(f"  objective at the optimum     {study.objective_value:10.4f} {u}")
+    print(
+        f"  at the study's k = 2 N/mm    {study.objective_at_k2:10.4f} {u} "
+        f"({record['improvement_over_k2_pct']:+.2f}% better at the optimum)"
+    )
+    print(
+        f"  at the study's k = 5.7995    {study.objective_at_k5_7995:10.4f} {u} "
+        f"({record['improvement_over_k5_7995_pct']:+.2f}% better at the optimum)"
+    )
+    print(f"  with no spring               {study.objective_no_spring:10.4f} {u}")
+    if study.mirror_objective_value is not None:
+        print(
+            f"  checked with Pinocchio on the rebuilt leg: {study.objective_value:.6f} "
+            f"(CasADi mirror: {study.mirror_objective_value:.6f})"
+        )
+    print(
+        "  RMS torque change against no spring: "
+        + ", ".join(
+            f"{j} {v:+.1f}%" if v is not None else f"{j} n/a"
+            for j, v in study.per_joint_change_pct.items()
+        )
+    )
+    print(
+        f"  d objective / dk at the optimum: {study.d_objective_dk_per_N_per_mm:.4g} {u} per N/mm"
+    )
+    print(
+        f"  active: {', '.join(study.active_constraints) or 'none (interior optimum)'}; "
+        f"IPOPT: {study.solver_status} in {study.iterations} iterations"
+    )
+    print()
+    print(f"wrote {json_path}")
+    print(f"wrote {png}")
+    print(f"done in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+_HINTS = {
+    "StrokeError": "the gait stretches or compresses the CS beyond its stroke: move the CS pin "
+    "(a5_mm in a copy of urdf/exo_leg.toml, passed with --params), or pass --no-stroke-check "
+    "to compute anyway and see where it happens",
+    "ClosureError": "the rear link cannot reach the knee for these angles: check the gait's "
+    "angle conventions (exo-pin gait FILE shows the mapping) or the leg's lengths",
+}
+
+
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _add_urdf,
     _add_workspace,
     _add_gait,
     _add_torques,
     _add_export,
+    _add_view,
+    _add_optimise,
 ]
 
 
@@ -470,15 +774,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-_HINTS = {
-    "StrokeError": "the gait stretches or compresses the CS beyond its stroke: move the CS pin "
-    "(a5_mm in a copy of urdf/exo_leg.toml, passed with --params), or pass --no-stroke-check "
-    "to compute anyway and see where it happens",
-    "ClosureError": "the rear link cannot reach the knee for these angles: check the gait's "
-    "angle conventions (exo-pin gait FILE shows the mapping) or the leg's lengths",
-}
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``exo-pin`` console script."""
     args = build_parser().parse_args(argv)
@@ -486,6 +781,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except ExoPinError as exc:
         print(f"exo-pin {args.command}: error: {exc}", file=sys.stderr)
+        log = getattr(exc, "log", "")
+        if log:
+            tail = "\n".join(log.strip().splitlines()[-15:])
+            print(f"  solver log (last lines):\n{tail}", file=sys.stderr)
         hint = _HINTS.get(type(exc).__name__)
         if hint and args.command in ("torques", "optimise", "view"):
             print(f"  hint: {hint}", file=sys.stderr)

@@ -20,6 +20,8 @@ problem exactly (2-variable QP by enumerating its active sets), which the tests 
 
 from __future__ import annotations
 
+import contextlib
+import io
 import itertools
 import math
 import os
@@ -203,6 +205,7 @@ def rms_closed_form(problem: DesignProblem) -> tuple[float, float]:
     A = np.stack([a_k, a_f], axis=1)
     H = A.T @ A
     g = A.T @ y
+    _check_feasible(problem)
     C, d = _linear_constraints(problem)
 
     def feasible(z: NDArray[np.float64]) -> bool:
@@ -354,14 +357,13 @@ def optimise_spring(
     lam_g = np.array(sol["lam_g"]).ravel()
     active = []
     tol_b = 1e-7
-    if abs(zopt[0] - lbx[0]) < tol_b * (1 + abs(lbx[0])):
-        active.append("k >= k_min")
-    if abs(zopt[0] - ubx[0]) < tol_b * (1 + abs(ubx[0])):
-        active.append("k <= k_max")
-    if abs(zopt[1] - lbx[1]) < tol_b * (1 + abs(lbx[1])):
-        active.append("F0 >= F0_min")
-    if abs(zopt[1] - ubx[1]) < tol_b * (1 + abs(ubx[1])):
-        active.append("F0 <= F0_max")
+    for i, name in ((0, "k"), (1, "F0")):
+        if lbx[i] == ubx[i]:
+            continue  # a fixed variable, not an active bound
+        if abs(zopt[i] - lbx[i]) < tol_b * (1 + abs(lbx[i])):
+            active.append(f"{name} >= {name}_min")
+        if abs(zopt[i] - ubx[i]) < tol_b * (1 + abs(ubx[i])):
+            active.append(f"{name} <= {name}_max")
     g_val = np.array(sol["g"]).ravel()
     if np.any(np.abs(g_val[:4]) < 1e-6 * b.F_max_N):
         active.append("|F| <= F_max")
@@ -391,21 +393,27 @@ def optimise_spring(
 
 
 def _captured_solve(solve: Callable[[], T]) -> tuple[T, str]:
-    """Run a CasADi solve with IPOPT's C-level output captured (returned as the log)."""
+    """Run a CasADi solve with IPOPT's output captured (returned as the log).
+
+    CasADi routes IPOPT's printing through Python's ``sys.stdout``; anything printed by C
+    code directly to file descriptor 1 is caught too.
+    """
     sys.stdout.flush()
+    buffer = io.StringIO()
     with tempfile.TemporaryFile(mode="w+b") as tmp:
         saved = os.dup(1)
         try:
             os.dup2(tmp.fileno(), 1)
             try:
-                result = solve()
+                with contextlib.redirect_stdout(buffer):
+                    result = solve()
             finally:
                 sys.stdout.flush()
                 os.dup2(saved, 1)
                 os.close(saved)
         finally:
             tmp.seek(0)
-            log = tmp.read().decode(errors="replace")
+            log = buffer.getvalue() + tmp.read().decode(errors="replace")
     return result, log
 
 

@@ -40,7 +40,8 @@ class GeometryDesignResult:
     Attributes:
         k_N_per_m, F0_N, a5_m: the optimum.
         reference_length_m: ``L_ref`` at the optimum ``a5`` [m].
-        objective_value: the objective there (as evaluated by the mirror) [N·m or J].
+        objective_value: the exact (unsmoothed) objective of the mirror's torques there
+            [N·m or J].
         solver_status, iterations: IPOPT's report.
         active_constraints: bounds/constraints active at the optimum.
         torques_Nm: the wearer's torques at the optimum ``(N, 4)``.
@@ -57,6 +58,21 @@ class GeometryDesignResult:
     active_constraints: tuple[str, ...]
     torques_Nm: NDArray[np.float64]
     spring_length_m: NDArray[np.float64]
+
+
+def _exact_objective(
+    objective: str,
+    u: NDArray[np.float64],
+    dtheta: NDArray[np.float64],
+    w: NDArray[np.float64],
+    period_s: float,
+) -> float:
+    """The unsmoothed objective of torques ``u`` ``(N, 4)`` (as :func:`design.objective_value`)."""
+    if objective == "rms":
+        return float(np.sqrt(np.mean((u**2) @ w)))
+    if objective == "peak":
+        return float(np.max(np.abs(u) * (w > 0)))
+    return float(np.sum(np.maximum(u * dtheta * w, 0.0)) * period_s / u.shape[0])
 
 
 def _sample_function(mech: Mechanism, compression_only: bool) -> ca.Function:
@@ -218,6 +234,11 @@ def optimise_spring_and_pin(
         "ipopt.sb": "yes",
         "ipopt.tol": 1e-9,
         "ipopt.max_iter": 500,
+        # Exact Hessians of the mapped mirror are costly (~1.3 s per iteration for 100
+        # samples); L-BFGS converges to the same optimum in about as many iterations.
+        "ipopt.hessian_approximation": "limited-memory",
+        "ipopt.bound_relax_factor": 0.0,
+        "expand": True,
     }
     opts.update(ipopt_options or {})
     opti.solver("ipopt", opts)
@@ -230,7 +251,7 @@ def optimise_spring_and_pin(
         raise OptimisationError("IPOPT did not solve the spring + pin design", status, log)
     k_opt = float(sol.value(k_mm)) * 1000.0
     f0_opt = float(sol.value(f0))
-    a5_opt = float(sol.value(a5_mm)) / 1000.0
+    a5_opt = float(np.clip(sol.value(a5_mm) / 1000.0, lo5, hi5))
     U_opt = np.array(sol.value(U)).T
     L_opt = np.array(sol.value(length)).ravel()
     F_opt = np.array(sol.value(force)).ravel()
@@ -241,6 +262,8 @@ def optimise_spring_and_pin(
         ("F0", f0_opt, b.F0_min_N, b.F0_max_N),
         ("a5", a5_opt * 1000, lo5 * 1000, hi5 * 1000),
     ):
+        if lo_ == hi_:
+            continue  # fixed, not an active bound
         if abs(val - lo_) <= rel * (1 + abs(lo_)):
             active.append(f"{name} >= {name}_min")
         if abs(val - hi_) <= rel * (1 + abs(hi_)):
@@ -254,7 +277,7 @@ def optimise_spring_and_pin(
         F0_N=f0_opt,
         a5_m=a5_opt,
         reference_length_m=float(sol.value(lref)),
-        objective_value=float(sol.value(obj)),
+        objective_value=_exact_objective(objective, U_opt, tr.v_act, w, period_s),
         solver_status=status,
         iterations=int(stats.get("iter_count", -1)),
         active_constraints=tuple(active),

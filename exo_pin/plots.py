@@ -10,13 +10,20 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 if TYPE_CHECKING:
     from .dynamics import TorqueResult
     from .kinematics import LegPose
     from .workspace import WorkspaceResult
 
-__all__ = ["plot_angle_relations", "plot_spring", "plot_torques", "plot_workspace"]
+__all__ = [
+    "plot_angle_relations",
+    "plot_objective_curve",
+    "plot_spring",
+    "plot_torques",
+    "plot_workspace",
+]
 
 
 def _pyplot() -> Any:
@@ -140,6 +147,46 @@ def plot_spring(result: TorqueResult, path: str | Path, title: str = "") -> Path
         or f"Fig. 13: CS spring over the gait (k = {result.spring.k_N_per_mm:g} N/mm, "
         f"F0 = {result.spring.F0_N:g} N)"
     )
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_objective_curve(
+    k_N_per_mm: NDArray[np.float64],
+    values: NDArray[np.float64],
+    *,
+    objective: str,
+    unit: str,
+    k_opt_N_per_mm: float,
+    value_opt: float,
+    study_points: dict[str, tuple[float, float]],
+    F0_N: float,
+    path: str | Path,
+    values_no_preload: NDArray[np.float64] | None = None,
+) -> Path:
+    """The design objective against the stiffness, with the optimum and the study's values."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
+    ax.plot(k_N_per_mm, values, color="C0", label=f"{objective} at F0 = {F0_N:.1f} N")
+    if values_no_preload is not None and F0_N != 0:
+        ax.plot(k_N_per_mm, values_no_preload, "--", color="0.5", label=f"{objective} at F0 = 0")
+    ax.plot(
+        [k_opt_N_per_mm],
+        [value_opt],
+        "o",
+        color="C3",
+        ms=8,
+        label=f"optimum k = {k_opt_N_per_mm:.3f} N/mm",
+    )
+    for i, (label, (k, v)) in enumerate(study_points.items()):
+        ax.plot([k], [v], "s", color=f"C{i + 1}", ms=7, label=label)
+    ax.set_xlabel("CS stiffness k [N/mm]")
+    ax.set_ylabel(f"{objective} [{unit}]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("Spring design: the wearer's objective against the stiffness")
     path = Path(path)
     fig.savefig(path, dpi=120)
     plt.close(fig)
