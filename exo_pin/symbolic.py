@@ -28,13 +28,16 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import casadi as ca
 import numpy as np
 import pinocchio as pin
 
 from .errors import ExoPinError
+
+if TYPE_CHECKING:
+    from .model import Mechanism
 
 __all__ = [
     "Anchor",
@@ -48,6 +51,7 @@ __all__ = [
     "UnsupportedJointError",
     "batch",
     "build_symbolic",
+    "closed_chain_inverse_dynamics",
     "compile_function",
     "compiled",
     "default_cache_dir",
@@ -773,3 +777,28 @@ def _fallback(fun: ca.Function, reason: str) -> CompiledFunction:
         stacklevel=3,
     )
     return CompiledFunction(fun, compiled=False, reason=reason)
+
+
+def closed_chain_inverse_dynamics(mech: Mechanism) -> ca.Function:
+    """The mirror of :func:`exo_pin.dynamics.inverse_dynamics` for a loaded mechanism.
+
+    ``(q, v, a, tau_passive) -> (u, lam)`` from ``[S Jᵀ][u; λ] = rnea(q, v, a) − τ_p`` with the
+    in-plane rows of the loop Jacobian, all in CasADi ``SX`` (map it, or compile it).
+    """
+    sym = build_symbolic(mech.model)
+    closure = sym.closure(mech.constraint_models)
+    nv, n_act = mech.model.nv, len(mech.actuated)
+    q, v, a, tp = (ca.SX.sym(n, nv) for n in ("q", "v", "a", "tau_passive"))
+    rows = [3 * k + r for k in range(len(mech.loops)) for r in mech.plane_rows]
+    jac = closure.jacobian(q)[rows, :]
+    sel = ca.DM.zeros(nv, n_act)
+    for j, i in enumerate(mech.actuated_idx):
+        sel[int(i), j] = 1.0
+    sol = ca.solve(ca.horzcat(sel, jac.T), sym.rnea(q, v, a) - tp)
+    return ca.Function(
+        "closed_chain_inverse_dynamics",
+        [q, v, a, tp],
+        [sol[:n_act], sol[n_act:]],
+        ["q", "v", "a", "tau_passive"],
+        ["u", "lam"],
+    )

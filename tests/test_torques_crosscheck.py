@@ -152,3 +152,18 @@ def test_subject01_leaves_the_stroke_and_says_where(leg):
         ]
         <= 0.45
     )
+
+
+def test_mirror_closed_chain_inverse_dynamics_equals_pinocchio(leg):
+    from exo_pin.symbolic import closed_chain_inverse_dynamics
+
+    gait = load_gait_input(None)
+    spring = SpringLaw.from_user(2.0, 10.0, leg.spring_reference_length_m)
+    r = run_torque_study(gait, spring, mech=leg, n_samples=60).result
+    m = r.motion
+    tp = passive_forces(leg, spring, m.q)
+    u, lam = closed_chain_inverse_dynamics(leg).map(60)(m.q.T, m.v.T, m.a.T, tp.T)
+    assert np.max(np.abs(np.array(u).T - r.tau_Nm)) <= 1e-10
+    knee = np.array(lam).T[:, :2]
+    np.testing.assert_allclose(knee[:, 0], r.knee_pin_force_N[:, 0], atol=1e-9)
+    np.testing.assert_allclose(knee[:, 1], -r.knee_pin_force_N[:, 1], atol=1e-9)
