@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from exo_pin.closure import loop_residual, solve_closure
 from exo_pin.errors import ClosureError, StrokeError
@@ -132,3 +136,21 @@ def test_numeric_closure_reports_the_stroke(leg):
         r"outside its stroke \[300\.00, 450\.00\] mm",
     ):
         solve_closure(leg, np.radians([0.0, 0.0, -40.0, 0.0]))
+
+
+_LEG = functools.cache(load_leg)
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4))
+def test_property_numeric_closure_reproduces_closed_form(unit):
+    """Hypothesis: anywhere in the §5.2 ranges, the numeric assembly is the closed form's."""
+    leg = _LEG()
+    lo = np.radians([r[0] for r in STUDY_RANGES_DEG])
+    hi = np.radians([r[1] for r in STUDY_RANGES_DEG])
+    theta = lo + (np.asarray(unit) + 1) / 2 * (hi - lo)
+    q = solve_closure(leg, theta, check_limits=False).q
+    pose = closed_form(theta, leg.params, check=False)
+    pts = leg_points(leg, q)
+    for name in POINTS:
+        assert np.max(np.abs(pts[name] - pose.points_m[name])) <= 1e-9
