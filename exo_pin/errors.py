@@ -41,17 +41,21 @@ class ClosureError(ExoPinError):
         when: where along a motion this happened (e.g. ``"at t = 0.52 s of gait.mot"``).
     """
 
+    what = "the loops cannot close"
+
     def __init__(self, angles_deg: dict[str, float], condition: str, when: str = "") -> None:
         self.angles_deg = dict(angles_deg)
         self.condition = condition
         self.when = when
         shown = ", ".join(f"{k} = {v:.4g} deg" for k, v in self.angles_deg.items())
         prefix = f"{when}: " if when else ""
-        super().__init__(f"{prefix}the loops cannot close at {shown}: {condition}")
+        super().__init__(f"{prefix}{self.what} at {shown}: {condition}")
 
 
 class StrokeError(ClosureError):
     """The spring strut (CS) would have to leave its stroke ``[l7, l6 + l7]``."""
+
+    what = "the CS cannot follow"
 
 
 class GaitFileError(ExoPinError):

@@ -178,7 +178,7 @@ def test_gait_outside_the_stroke_names_the_time(leg, spring):
     traj = Trajectory(t, th, np.zeros((3, 4)), np.zeros((3, 4)), source="bad.mot")
     with pytest.raises(
         StrokeError,
-        match=r"^at t = 0\.1000 s of bad\.mot: the loops cannot close "
+        match=r"^at t = 0\.1000 s of bad\.mot: the CS cannot follow "
         r"at waist = 0 deg, hip = 0 deg, knee = -10 deg, ankle = 0 deg: the passive "
         r"slide 'cs_slide' would need 451\.67 mm, outside its stroke",
     ):
