@@ -1,45 +1,59 @@
 """Matplotlib figures of the study (Figs. 5–8, 12–13). Imports matplotlib only when called.
 
-Every function writes one PNG and returns its path; axes carry units and the study's figure
+Each ``*_figure`` function returns a matplotlib ``Figure`` on its own Agg canvas (no pyplot
+state, no global backend switch, so notebooks keep their backend); each ``plot_*`` function
+writes that figure to a PNG and returns the path. Axes carry units and the study's figure
 numbers.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from .dynamics import TorqueResult
     from .kinematics import LegPose
     from .workspace import WorkspaceResult
 
 __all__ = [
+    "angle_relations_figure",
+    "objective_curve_figure",
     "plot_angle_relations",
     "plot_objective_curve",
     "plot_spring",
     "plot_torques",
     "plot_workspace",
+    "spring_figure",
+    "torques_figure",
+    "workspace_figure",
 ]
 
 
-def _pyplot() -> Any:
-    import matplotlib
+def _figure(figsize: tuple[float, float]) -> Figure:
+    """A figure on its own Agg canvas: no pyplot, no global backend switch."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
 
-    return plt
+
+def _save(fig: Figure, path: str | Path) -> Path:
+    return fig
 
 
-def plot_angle_relations(pose: LegPose, path: str | Path, title: str = "") -> Path:
+def angle_relations_figure(pose: LegPose, title: str = "") -> Figure:
     """``α``, ``β``, ``β1`` against the knee angle ``θ3`` (the study's Figs. 5–7)."""
-    plt = _pyplot()
     knee = np.degrees(pose.theta_rad[..., 2]).reshape(-1)
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), constrained_layout=True)
+    fig = _figure((12, 3.6))
+    axes = fig.subplots(1, 3)
     for ax, values, name, fig_no in zip(
         axes,
         (pose.alpha_rad, pose.beta_rad, pose.beta1_rad),
@@ -54,22 +68,17 @@ def plot_angle_relations(pose: LegPose, path: str | Path, title: str = "") -> Pa
         ax.grid(alpha=0.3)
     if title:
         fig.suptitle(title)
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return fig
 
 
-def plot_workspace(result: WorkspaceResult, path: str | Path) -> Path:
+def workspace_figure(result: WorkspaceResult) -> Figure:
     """The spring compression ``x`` over ``(θ2, θ3)`` at three waist angles (the study's Fig. 8)."""
-    plt = _pyplot()
     a1, a2, a3 = result.axes_deg[:3]
     picks = sorted({0, a1.size // 2, a1.size - 1})
     x_mm = result.compression_m * 1000
     vmin, vmax = np.nanmin(x_mm), np.nanmax(x_mm)
-    fig, axes = plt.subplots(
-        1, len(picks), figsize=(4.2 * len(picks), 3.8), constrained_layout=True
-    )
+    fig = _figure((4.2 * len(picks), 3.8))
+    axes = fig.subplots(1, len(picks))
     axes = np.atleast_1d(axes)
     im = None
     for ax, i in zip(axes, picks, strict=True):
@@ -89,17 +98,14 @@ def plot_workspace(result: WorkspaceResult, path: str | Path) -> Path:
         f"Fig. 8: workspace of the spring deformation (x in [{vmin:.1f}, {vmax:.1f}] mm; "
         "hatched: CS outside its stroke; x does not depend on θ4)"
     )
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return fig
 
 
-def plot_torques(result: TorqueResult, path: str | Path, title: str = "") -> Path:
+def torques_figure(result: TorqueResult, title: str = "") -> Figure:
     """Human-joint torques over the cycle with and without the spring (the study's Fig. 12)."""
-    plt = _pyplot()
     t = result.trajectory.time_s
-    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True, constrained_layout=True)
+    fig = _figure((8, 9))
+    axes = fig.subplots(4, 1, sharex=True)
     for i, (ax, name) in enumerate(
         zip(axes, ("waist τ1", "hip τ2", "knee τ3", "ankle τ4"), strict=True)
     ):
@@ -115,17 +121,14 @@ def plot_torques(result: TorqueResult, path: str | Path, title: str = "") -> Pat
     axes[0].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time from heel strike [s]")
     fig.suptitle(title or "Fig. 12: driving torques over the gait cycle")
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return fig
 
 
-def plot_spring(result: TorqueResult, path: str | Path, title: str = "") -> Path:
+def spring_figure(result: TorqueResult, title: str = "") -> Figure:
     """Spring force and compression over the cycle (the study's Fig. 13)."""
-    plt = _pyplot()
     t = result.trajectory.time_s
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True, constrained_layout=True)
+    fig = _figure((8, 5.5))
+    (a1, a2) = fig.subplots(2, 1, sharex=True)
     a1.plot(t, result.spring_force_N, color="C3")
     if result.spring_slack.any():
         a1.plot(
@@ -147,13 +150,10 @@ def plot_spring(result: TorqueResult, path: str | Path, title: str = "") -> Path
         or f"Fig. 13: CS spring over the gait (k = {result.spring.k_N_per_mm:g} N/mm, "
         f"F0 = {result.spring.F0_N:g} N)"
     )
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return fig
 
 
-def plot_objective_curve(
+def objective_curve_figure(
     k_N_per_mm: NDArray[np.float64],
     values: NDArray[np.float64],
     *,
@@ -163,12 +163,11 @@ def plot_objective_curve(
     value_opt: float,
     study_points: dict[str, tuple[float, float]],
     F0_N: float,
-    path: str | Path,
     values_no_preload: NDArray[np.float64] | None = None,
-) -> Path:
+) -> Figure:
     """The design objective against the stiffness, with the optimum and the study's values."""
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
+    fig = _figure((7, 4.2))
+    ax = fig.subplots()
     ax.plot(k_N_per_mm, values, color="C0", label=f"{objective} at F0 = {F0_N:.1f} N")
     if values_no_preload is not None and F0_N != 0:
         ax.plot(k_N_per_mm, values_no_preload, "--", color="0.5", label=f"{objective} at F0 = 0")
@@ -187,7 +186,52 @@ def plot_objective_curve(
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title("Spring design: the wearer's objective against the stiffness")
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return fig
+
+
+def plot_angle_relations(pose: LegPose, path: str | Path, title: str = "") -> Path:
+    """Write :func:`angle_relations_figure` to ``path`` (PNG)."""
+    return _save(angle_relations_figure(pose, title), path)
+
+
+def plot_workspace(result: WorkspaceResult, path: str | Path) -> Path:
+    """Write :func:`workspace_figure` to ``path`` (PNG)."""
+    return _save(workspace_figure(result), path)
+
+
+def plot_torques(result: TorqueResult, path: str | Path, title: str = "") -> Path:
+    """Write :func:`torques_figure` to ``path`` (PNG)."""
+    return _save(torques_figure(result, title), path)
+
+
+def plot_spring(result: TorqueResult, path: str | Path, title: str = "") -> Path:
+    """Write :func:`spring_figure` to ``path`` (PNG)."""
+    return _save(spring_figure(result, title), path)
+
+
+def plot_objective_curve(
+    k_N_per_mm: NDArray[np.float64],
+    values: NDArray[np.float64],
+    *,
+    objective: str,
+    unit: str,
+    k_opt_N_per_mm: float,
+    value_opt: float,
+    study_points: dict[str, tuple[float, float]],
+    F0_N: float,
+    path: str | Path,
+    values_no_preload: NDArray[np.float64] | None = None,
+) -> Path:
+    """Write :func:`objective_curve_figure` to ``path`` (PNG)."""
+    fig = objective_curve_figure(
+        k_N_per_mm,
+        values,
+        objective=objective,
+        unit=unit,
+        k_opt_N_per_mm=k_opt_N_per_mm,
+        value_opt=value_opt,
+        study_points=study_points,
+        F0_N=F0_N,
+        values_no_preload=values_no_preload,
+    )
+    return _save(fig, path)
