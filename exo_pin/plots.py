@@ -46,7 +46,9 @@ def _figure(figsize: tuple[float, float]) -> Figure:
 
 
 def _save(fig: Figure, path: str | Path) -> Path:
-    return fig
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    return path
 
 
 def angle_relations_figure(pose: LegPose, title: str = "") -> Figure:
