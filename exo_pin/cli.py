@@ -351,7 +351,7 @@ def _run_torques(args: argparse.Namespace) -> int:
         delimiter=",",
         header=",".join(CSV_COLUMNS),
         comments="",
-        fmt="%.10g",
+        fmt="%.15g",
     )
     summary = dict(study.summary)
     summary["gait"] = {
