@@ -40,7 +40,7 @@ def test_torques_writes_the_csv_summary_and_figures(tmp_path, capsys):
     )
     # The summary is the table's statistics.
     knee = summary["joints"]["knee"]
-    assert knee["peak_Nm"] == np.max(np.abs(col["tau_knee_Nm"]))
+    assert np.isclose(knee["peak_Nm"], np.max(np.abs(col["tau_knee_Nm"])), rtol=1e-13)
     assert np.isclose(knee["rms_nospring_Nm"], np.sqrt(np.mean(col["tau_knee_nospring_Nm"] ** 2)))
     assert summary["spring"]["energy_stored_J"] > 0
     assert np.isclose(
