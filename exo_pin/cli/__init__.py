@@ -1,0 +1,57 @@
+"""The ``exo-pin`` command: parse arguments, call the library, print, write files.
+
+Each subcommand is one module of this package with an ``add(subparsers)`` function that
+declares its arguments and a ``run(args)`` function that does the work. Heavy imports happen
+inside ``run`` so that ``exo-pin --help`` is instant.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from ..errors import ExoPinError
+from . import export, gait, optimise, torques, urdf, view, workspace
+
+__all__ = ["build_parser", "main"]
+
+_COMMANDS = (urdf, workspace, gait, torques, optimise, export, view)
+
+HINTS = {
+    "StrokeError": "the gait stretches or compresses the CS beyond its stroke: move the CS pin "
+    "(a5_mm in a copy of urdf/exo_leg.toml, passed with --params), or pass --no-stroke-check "
+    "to compute anyway and see where it happens",
+    "ClosureError": "the rear link cannot reach the knee for these angles: check the gait's "
+    "angle conventions (exo-pin gait FILE shows the mapping) or the leg's lengths",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``exo-pin`` with every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="exo-pin",
+        description="Driving torques and spring design of a passive parallel-topology "
+        "lower-limb exoskeleton (Pinocchio + CasADi).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for command in _COMMANDS:
+        command.add(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``exo-pin`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ExoPinError as exc:
+        print(f"exo-pin {args.command}: error: {exc}", file=sys.stderr)
+        log = getattr(exc, "log", "")
+        if log:
+            tail = "\n".join(log.strip().splitlines()[-15:])
+            print(f"  solver log (last lines):\n{tail}", file=sys.stderr)
+        hint = HINTS.get(type(exc).__name__)
+        if hint and args.command in ("torques", "optimise", "view"):
+            print(f"  hint: {hint}", file=sys.stderr)
+        return 2

@@ -1,0 +1,179 @@
+"""``exo-pin optimise``: spring design over a gait."""
+
+from __future__ import annotations
+
+import argparse
+
+from ._args import number_arg, pair
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "optimise", help="optimise the CS spring (stiffness, preload, pin) over a gait"
+    )
+    p.add_argument("--gait", default=None, help="gait file; default the gaitutils normal curves")
+    p.add_argument("--side", default="r", choices=("r", "l"), help="which leg (default r)")
+    p.add_argument(
+        "--objective",
+        default="rms",
+        choices=("rms", "peak", "work"),
+        help="rms: sqrt(mean Σ w_i τ_i²) [N·m] (default); peak: max |τ_i| [N·m]; "
+        "work: the wearer's positive work per cycle [J]",
+    )
+    p.add_argument("--vary", default="k,F0", help="design variables among k,F0,a5 (default k,F0)")
+    p.add_argument("--weights", default=None, help="joint weights w1,w2,w3,w4 (default 1,1,1,1)")
+    p.add_argument("--compression-only", action="store_true", help="the spring cannot pull")
+    p.add_argument("--k-bounds", default=None, help="stiffness bounds lo,hi [N/mm]")
+    p.add_argument("--F0-bounds", default=None, help="preload bounds lo,hi [N]")
+    p.add_argument("--a5-bounds", default=None, help="CS pin bounds lo,hi [mm]")
+    p.add_argument("--force-max", type=number_arg("N"), default=None, help="largest |F| [N]")
+    p.add_argument("--samples", type=int, default=None, help="samples per cycle (default 100)")
+    p.add_argument("--params", default=None, help="parameter TOML (default: urdf/exo_leg.toml)")
+    p.add_argument(
+        "--no-stroke-check", action="store_true", help="compute even where the CS leaves its stroke"
+    )
+    p.add_argument("--out", default="results", help="output folder (default results/)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import dataclasses
+    import json
+    import time
+    from pathlib import Path
+
+    import numpy as np
+
+    from ..design import DesignBounds
+    from ..errors import ParameterError
+    from ..model import load_leg
+    from ..optimise import objective_curve, parse_vary, run_spring_design
+    from ..plots import plot_objective_curve
+    from ..torques import DEFAULT_SAMPLES, load_gait_input
+
+    t0 = time.perf_counter()
+    vary = parse_vary(args.vary)
+    weights = None
+    if args.weights is not None:
+        try:
+            weights = np.array([float(v) for v in args.weights.split(",")])
+        except ValueError:
+            raise ParameterError(
+                f"--weights takes 4 numbers w1,w2,w3,w4, got {args.weights!r}"
+            ) from None
+    print(
+        f"[1/3] reading and fitting the gait: {args.gait or 'default (gaitutils normal.gcd)'}",
+        flush=True,
+    )
+    gait = load_gait_input(args.gait, side=args.side)
+    mech = load_leg(args.params)
+    assert mech.params is not None
+    bounds = DesignBounds.from_params(mech.params)
+    kb = pair(args.k_bounds, "--k-bounds", "N/mm")
+    if kb:
+        bounds = dataclasses.replace(bounds, k_min_N_per_m=kb[0] * 1000, k_max_N_per_m=kb[1] * 1000)
+    fb = pair(args.F0_bounds, "--F0-bounds", "N")
+    if fb:
+        bounds = dataclasses.replace(bounds, F0_min_N=fb[0], F0_max_N=fb[1])
+    if args.force_max is not None:
+        bounds = dataclasses.replace(bounds, F_max_N=args.force_max)
+    ab = pair(args.a5_bounds, "--a5-bounds", "mm")
+    a5b = (ab[0] / 1000, ab[1] / 1000) if ab else None
+    n = DEFAULT_SAMPLES if args.samples is None else args.samples
+    print(
+        f"[2/3] optimising {', '.join(vary)} for the {args.objective} objective at {n} samples"
+        + (" (through the CasADi mirror: about a second)" if "a5" in vary else ""),
+        flush=True,
+    )
+    study = run_spring_design(
+        gait,
+        objective=args.objective,
+        vary=vary,
+        compression_only=args.compression_only,
+        n_samples=n,
+        weights=weights,
+        bounds=bounds,
+        a5_bounds_m=a5b,
+        mech=mech,
+        check_stroke=not args.no_stroke_check,
+    )
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    print("[3/3] writing the record and the figure", flush=True)
+    record = study.record()
+    record["gait"] = {
+        "source": gait.source,
+        "side": gait.trial.side,
+        "n_samples": n,
+        "period_s": gait.fit.period_s,
+    }
+    record["bounds"] = {
+        "k_N_per_mm": [bounds.k_min_N_per_m / 1000, bounds.k_max_N_per_m / 1000],
+        "F0_N": [bounds.F0_min_N, bounds.F0_max_N],
+        "F_max_N": bounds.F_max_N,
+    }
+    json_path = out / "optimise.json"
+    json_path.write_text(json.dumps(record, indent=2) + "\n")
+    ks, vals = objective_curve(study)
+    png = plot_objective_curve(
+        ks,
+        vals,
+        objective=study.objective,
+        unit=study.unit,
+        k_opt_N_per_mm=study.k_N_per_m / 1000,
+        value_opt=study.objective_value,
+        study_points={
+            "study k = 2 N/mm (F0 = 0)": (2.0, study.objective_at_k2),
+            "study optimum k = 5.7995 N/mm (F0 = 0)": (5.7995, study.objective_at_k5_7995),
+        },
+        F0_N=study.F0_N,
+        path=out / "optimise.png",
+    )
+    u = study.unit
+    print()
+    print(f"objective: {study.objective} [{u}] over {gait.source} ({n} samples)")
+    if not study.no_spring_helps:
+        print("no spring lowers the objective on this gait: the optimum is k = 0 (no spring)")
+    print(
+        f"optimum:   k = {study.k_N_per_m / 1000:.4f} N/mm, F0 = {study.F0_N:.2f} N"
+        + (
+            f", a5 = {study.a5_m * 1000:.2f} mm"
+            if "a5" in vary
+            else f" (a5 = {study.a5_m * 1000:g} mm fixed)"
+        )
+        + ("" if "F0" in vary else " (F0 fixed)")
+    )
+    print(f"  objective at the optimum     {study.objective_value:10.4f} {u}")
+    print(
+        f"  at the study's k = 2 N/mm    {study.objective_at_k2:10.4f} {u} "
+        f"({record['improvement_over_k2_pct']:+.2f}% better at the optimum)"
+    )
+    print(
+        f"  at the study's k = 5.7995    {study.objective_at_k5_7995:10.4f} {u} "
+        f"({record['improvement_over_k5_7995_pct']:+.2f}% better at the optimum)"
+    )
+    print(f"  with no spring               {study.objective_no_spring:10.4f} {u}")
+    if study.mirror_objective_value is not None:
+        print(
+            f"  checked with Pinocchio on the rebuilt leg: {study.objective_value:.6f} "
+            f"(CasADi mirror: {study.mirror_objective_value:.6f})"
+        )
+    print(
+        "  RMS torque change against no spring: "
+        + ", ".join(
+            f"{j} {v:+.1f}%" if v is not None else f"{j} n/a"
+            for j, v in study.per_joint_change_pct.items()
+        )
+    )
+    print(
+        f"  d objective / dk at the optimum: {study.d_objective_dk_per_N_per_mm:.4g} {u} per N/mm"
+    )
+    print(
+        f"  active: {', '.join(study.active_constraints) or 'none (interior optimum)'}; "
+        f"IPOPT: {study.solver_status} in {study.iterations} iterations"
+    )
+    print()
+    print(f"wrote {json_path}")
+    print(f"wrote {png}")
+    print(f"done in {time.perf_counter() - t0:.1f} s")
+    return 0

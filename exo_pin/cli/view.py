@@ -1,0 +1,114 @@
+"""``exo-pin view``: the leg walking in meshcat, live or as an offline page."""
+
+from __future__ import annotations
+
+import argparse
+
+from ._args import number_arg
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "view",
+        help="watch the leg walk in meshcat (loopback server), or write it as one HTML page",
+        description="Play one gait cycle of the leg in meshcat, seen from the side, both loops "
+        "closed, the CS coloured by its spring force (legend in the scene). Without --html: "
+        "serve it on 127.0.0.1 only, print the URL and play until Ctrl-C. With --html FILE: "
+        "write a self-contained page that plays offline (FILE#frame=I opens it paused at "
+        "sample I); an existing FILE is kept unless --force.",
+    )
+    p.add_argument(
+        "--gait",
+        default=None,
+        metavar="FILE",
+        help="gait file (.mot/.sto/.gcd/.csv); default: the normative curves of gaitutils",
+    )
+    p.add_argument(
+        "--stiffness",
+        type=number_arg("N/mm"),
+        default=None,
+        metavar="N_PER_MM",
+        help="CS stiffness [N/mm] (default: the parameter file's, 2 N/mm)",
+    )
+    p.add_argument("--html", default=None, metavar="FILE", help="write this page, no server")
+    p.add_argument("--samples", type=int, default=60, metavar="N", help="samples (default 60)")
+    p.add_argument("--force", action="store_true", help="overwrite the --html FILE if it exists")
+    p.add_argument(
+        "--port", type=int, default=None, help="web port of the live viewer (default 7000+)"
+    )
+    p.set_defaults(func=run)
+
+
+def view_trajectory(args: argparse.Namespace) -> tuple[object, object, object, object, str]:
+    """THE MOTION THAT ``exo-pin view`` SHOWS: the one function to re-point at another pipeline.
+
+    Returns:
+        ``(mech, q, times_s, spring_force_N, source_label)``: the leg (``Mechanism``), its
+        assembled configurations ``(N, nq)``, their times ``(N,)`` [s] over one cycle sampled
+        uniformly on ``[0, T)``, the CS spring force ``(N,)`` [N] (> 0 compression) and a
+        line saying where the motion came from. Today: the torque study's closed motion and
+        spring force (``exo_pin.torques``); when that pipeline cannot be imported, the demo
+        motion of :func:`exo_pin.view.leg_trajectory_demo` with ``F = F0 + k·(L_ref − L)``.
+    """
+    from pathlib import Path
+
+    from ..errors import ParameterError
+    from ..model import load_leg
+
+    mech = load_leg()
+    params = mech.params
+    assert params is not None and mech.spring_joint is not None
+    k = params.k_N_per_mm if args.stiffness is None else args.stiffness
+    try:
+        from ..spring import SpringLaw
+        from ..torques import load_gait_input, run_torque_study
+    except ImportError as exc:
+        if args.gait:
+            raise ParameterError(
+                f"--gait needs the gait and torque pipeline, which cannot be imported ({exc})"
+            ) from None
+        from ..view import leg_trajectory_demo
+
+        q, times_s = leg_trajectory_demo(mech, args.samples)
+        length_m = q[:, mech.idx_q(mech.spring_joint)]
+        force = params.F0_N + 1000.0 * k * (float(mech.spring_reference_length_m) - length_m)
+        return mech, q, times_s, force, f"demo motion (no gait pipeline: {exc})"
+    gait = load_gait_input(args.gait)
+    spring = SpringLaw.from_user(k, params.F0_N, float(mech.spring_reference_length_m))
+    result = run_torque_study(gait, spring, n_samples=args.samples, mech=mech).result
+    label = f"{Path(str(gait.source)).name} gait cycle (exo_pin.torques)"
+    return mech, result.motion.q, result.trajectory.time_s, result.spring_force_N, label
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    import numpy as np
+
+    from ..view import LegAnimation, OutputExistsError
+
+    if args.html and Path(args.html).exists() and not args.force:
+        raise OutputExistsError(Path(args.html))  # before the work, not after
+    mech, q, times_s, force, label = view_trajectory(args)
+    t = np.asarray(times_s, dtype=float)
+    step = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    k = mech.params.k_N_per_mm if args.stiffness is None else args.stiffness
+    anim = LegAnimation(
+        mech,
+        q,
+        t,
+        np.asarray(force, dtype=float),
+        period_s=float(t[-1] - t[0]) + step,  # samples cover [0, T): sample 0 follows the last
+        caption=f"{label}; k = {k:g} N/mm",
+    )
+    f = anim.spring_force_N
+    assert f is not None
+    print(f"motion: {label}, {anim.n_samples} samples over {anim.period_s:.3g} s")
+    print(f"CS spring force (k = {k:g} N/mm): {f.min():+.1f} … {f.max():+.1f} N (+ = compression)")
+    if args.html:
+        path = anim.write_html(args.html, overwrite=args.force)
+        size_mb = path.stat().st_size / 1e6
+        print(f"wrote {path} ({size_mb:.1f} MB; plays offline; {path.name}#frame=I stops at I)")
+        return 0
+    anim.live(port=args.port)
+    return 0
