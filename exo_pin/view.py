@@ -20,8 +20,8 @@ Notes on meshcat 0.3.2, measured:
 
 - Its server (``meshcat.servers.zmqserver``) binds ZeroMQ to ``127.0.0.1`` but its web port
   to every interface (tornado's ``Application.listen(port)`` without an address, although it
-  prints ``127.0.0.1`` in the URL). :func:`_serve_main` runs the same server with its web
-  application bound to ``127.0.0.1`` only.
+  prints ``127.0.0.1`` in the URL). :func:`exo_pin.view_server.serve_main` runs the same
+  server with its web application bound to ``127.0.0.1`` only.
 - The viewer's default camera looks edge-on at the x-z plane, and OrbitControls always aim at
   the scene origin. :class:`SideCamera` puts the camera on the ``−y`` side and shifts the leg so
   that the middle of its motion sits at the origin.
@@ -39,15 +39,8 @@ import contextlib
 import io
 import json
 import math
-import os
-import queue
-import signal
-import subprocess
-import sys
 import threading
-import time
-import warnings
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -59,6 +52,13 @@ from numpy.typing import ArrayLike, NDArray
 from .closure import loop_residual, solve_closure
 from .errors import ExoPinError, ParameterError
 from .model import Mechanism
+from .view_server import (
+    LOOPBACK,
+    LiveViewer,
+    ViewerError,
+    answers_in_time,
+    interrupt_on_termination,
+)
 
 if TYPE_CHECKING:
     import meshcat
@@ -79,9 +79,6 @@ __all__ = [
     "leg_trajectory_demo",
 ]
 
-LOOPBACK = "127.0.0.1"
-"""The only address the viewer's server listens on."""
-
 TENSION_RGB = (0.55, 0.20, 0.75)
 """CS colour at the largest tension (purple: apart from the blue front and orange rear links)."""
 ZERO_FORCE_RGB = (0.62, 0.62, 0.62)
@@ -94,13 +91,7 @@ FORCE_LEVELS = 17
 BACKGROUND_TOP_RGB = (1.0, 1.0, 1.0)
 BACKGROUND_BOTTOM_RGB = (0.90, 0.91, 0.93)
 
-_SERVER_START_TIMEOUT_S = 30.0
-_ZMQ_TIMEOUT_MS = 30_000
 _ASSEMBLY_TOLERANCE_M = 1e-6
-
-
-class ViewerError(ExoPinError, RuntimeError):
-    """The meshcat viewer could not be started or talked to."""
 
 
 class OutputExistsError(ExoPinError, FileExistsError):
@@ -547,7 +538,7 @@ class LegAnimation:
 
     def static_html(self) -> str:
         """The self-contained page: meshcat's ``static_html`` plus a frame-seeking script."""
-        with LiveViewer.start() as viewer, _answers_in_time():
+        with LiveViewer.start() as viewer, answers_in_time():
             self.draw(viewer.vis)
             html = viewer.vis.static_html()
         keys = [float(t) for t in self._keys_s()[: self.n_samples]]
@@ -580,7 +571,7 @@ class LegAnimation:
         """
         viewer = LiveViewer.start(port)
         try:
-            with _answers_in_time():
+            with answers_in_time():
                 self.draw(viewer.vis)
         except BaseException:
             viewer.close()
@@ -601,7 +592,7 @@ class LegAnimation:
             print_fn: where the URL goes.
             stop: an event that ends the wait (for tests and embedding), besides Ctrl-C.
         """
-        with self.serve(port) as viewer, _interrupt_on_termination():
+        with self.serve(port) as viewer, interrupt_on_termination():
             print_fn(f"meshcat viewer (loopback only): {viewer.url}")
             print_fn("playing in a loop; Ctrl-C to stop")
             waiter = stop if stop is not None else threading.Event()
@@ -610,41 +601,6 @@ class LegAnimation:
                     pass
             if not viewer.alive():
                 raise ViewerError("the meshcat server stopped unexpectedly")
-
-
-@contextlib.contextmanager
-def _answers_in_time() -> Iterator[None]:
-    """A meshcat server that does not answer within the ZMQ timeout is a :class:`ViewerError`."""
-    import zmq
-
-    try:
-        yield
-    except zmq.error.Again:
-        raise ViewerError(
-            f"the meshcat server did not answer within {_ZMQ_TIMEOUT_MS / 1000:g} s"
-        ) from None
-
-
-@contextlib.contextmanager
-def _interrupt_on_termination() -> Iterator[None]:
-    """Turn SIGTERM and SIGHUP into KeyboardInterrupt meanwhile, so the server is ended too.
-
-    Only in the main thread (where Python delivers signals); elsewhere a no-op.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def interrupt(signum: int, frame: object) -> None:
-        raise KeyboardInterrupt(f"signal {signum}")
-
-    names = [n for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n)]
-    previous = {n: signal.signal(getattr(signal, n), interrupt) for n in names}
-    try:
-        yield
-    finally:
-        for n, handler in previous.items():
-            signal.signal(getattr(signal, n), handler)
 
 
 def _rot_x(angle: float) -> NDArray[np.float64]:
@@ -726,187 +682,6 @@ _SEEK_SCRIPT = """<script>
   window.addEventListener("hashchange", function () { seek(0); });
 })();
 </script>"""
-
-
-# --- the loopback server -------------------------------------------------------------------
-
-
-class LiveViewer:
-    """A meshcat server on the loopback address and a ``meshcat.Visualizer`` connected to it.
-
-    Use as a context manager (or call :meth:`close`): the server process ends with it.
-
-    Attributes:
-        url: the page to open (``http://127.0.0.1:<port>/static/``).
-        zmq_url: the server's ZeroMQ address.
-        vis: the connected ``meshcat.Visualizer``.
-    """
-
-    def __init__(self, proc: subprocess.Popen[bytes], zmq_url: str, url: str) -> None:
-        self._proc = proc
-        self.zmq_url = zmq_url
-        self.url = url
-        import zmq
-
-        with warnings.catch_warnings():  # its server module uses a deprecated pyzmq API
-            warnings.simplefilter("ignore", DeprecationWarning)
-            import meshcat
-        with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL itself
-            self.vis = meshcat.Visualizer(zmq_url=zmq_url)
-        sock = self.vis.window.zmq_socket
-        sock.setsockopt(zmq.RCVTIMEO, _ZMQ_TIMEOUT_MS)
-        sock.setsockopt(zmq.SNDTIMEO, _ZMQ_TIMEOUT_MS)
-
-    @classmethod
-    def start(cls, port: int | None = None) -> LiveViewer:
-        """Start the server (see :func:`_serve_main`) and connect to it.
-
-        Raises:
-            ViewerError: the server did not report its URLs within 30 s or exited.
-        """
-        package_root = str(Path(__file__).resolve().parent.parent)
-        env = dict(os.environ)
-        env["PYTHONPATH"] = os.pathsep.join(
-            p for p in (package_root, env.get("PYTHONPATH", "")) if p
-        )
-        args = [
-            sys.executable,
-            "-u",
-            "-c",
-            "import sys; from exo_pin.view import _serve_main; _serve_main(sys.argv[1:])",
-        ]
-        args += ["--parent", str(os.getpid())]
-        if port is not None:
-            args += ["--port", str(int(port))]
-        proc = subprocess.Popen(
-            args,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            env=env,
-            start_new_session=True,  # Ctrl-C goes to us; we end the server ourselves
-        )
-        lines: queue.Queue[str | None] = queue.Queue()
-        errors: list[str] = []
-        _drain(proc.stdout, lines)
-        _drain(proc.stderr, None, errors)
-        found: dict[str, str] = {}
-        deadline = time.monotonic() + _SERVER_START_TIMEOUT_S
-        try:
-            while len(found) < 2:
-                try:
-                    line = lines.get(timeout=max(0.0, deadline - time.monotonic()))
-                except queue.Empty:
-                    raise ViewerError(
-                        f"the meshcat server did not start within {_SERVER_START_TIMEOUT_S:g} s"
-                    ) from None
-                if line is None:
-                    proc.wait(timeout=5)
-                    raise ViewerError(
-                        f"the meshcat server exited with code {proc.returncode}: "
-                        + " | ".join(errors[-5:])
-                    )
-                key, _, value = line.partition("=")
-                if key in ("zmq_url", "web_url"):
-                    found[key] = value
-            return cls(proc, found["zmq_url"], found["web_url"])
-        except BaseException:
-            _stop(proc)
-            raise
-
-    def alive(self) -> bool:
-        """Whether the server process is still running."""
-        return self._proc.poll() is None
-
-    @property
-    def pid(self) -> int:
-        """The server's process id."""
-        return self._proc.pid
-
-    def close(self) -> None:
-        """Disconnect and end the server (terminate, then kill after 5 s)."""
-        with contextlib.suppress(Exception):
-            self.vis.window.zmq_socket.close(linger=0)
-        _stop(self._proc)
-
-    def __enter__(self) -> LiveViewer:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-
-def _drain(stream: Any, lines: queue.Queue[str | None] | None, keep: list[str] | None = None):
-    """Read a child's pipe to its end in a daemon thread (so it can never fill up)."""
-
-    def run() -> None:
-        for raw in iter(stream.readline, b""):
-            text = raw.decode("utf-8", "replace").strip()
-            if lines is not None:
-                lines.put(text)
-            if keep is not None:
-                keep.append(text)
-                del keep[:-50]
-        if lines is not None:
-            lines.put(None)
-
-    threading.Thread(target=run, daemon=True).start()
-
-
-def _stop(proc: subprocess.Popen[bytes]) -> None:
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5)
-
-
-def _serve_main(argv: Sequence[str]) -> None:
-    """The server process: meshcat's ZMQ/WebSocket bridge, web port bound to 127.0.0.1 only.
-
-    Prints ``zmq_url=…`` and ``web_url=…`` (as ``meshcat.servers.zmqserver`` does), then serves
-    until terminated.
-    """
-    import argparse
-
-    from meshcat.servers.zmqserver import ZMQWebSocketBridge
-
-    parser = argparse.ArgumentParser(prog="exo_pin.view server")
-    parser.add_argument("--port", type=int, default=None)
-    parser.add_argument("--parent", type=int, default=None, help="exit when this process ends")
-    args = parser.parse_args(list(argv))
-
-    class LoopbackBridge(ZMQWebSocketBridge):  # type: ignore[misc]
-        def make_app(self) -> Any:
-            app = super().make_app()
-            listen = app.listen
-
-            def listen_loopback(port: int, **kwargs: Any) -> Any:
-                return listen(port, address=LOOPBACK, **kwargs)
-
-            app.listen = listen_loopback
-            return app
-
-    try:
-        bridge = LoopbackBridge(host=LOOPBACK, port=args.port)
-    except OSError as exc:
-        print(f"cannot listen on {LOOPBACK}:{args.port}: {exc.strerror or exc}", file=sys.stderr)
-        raise SystemExit(1) from None
-    if args.parent is not None:
-        # Started in its own session (so that Ctrl-C reaches the parent only): if the parent
-        # dies without ending us (SIGKILL), notice it and exit rather than linger.
-        from tornado.ioloop import PeriodicCallback
-
-        def orphaned() -> None:
-            if os.getppid() != args.parent:
-                bridge.ioloop.stop()
-
-        PeriodicCallback(orphaned, 1000).start()
-    print(f"zmq_url={bridge.zmq_url}", flush=True)
-    print(f"web_url={bridge.web_url}", flush=True)
-    with contextlib.suppress(KeyboardInterrupt):
-        bridge.run()
 
 
 # --- a demo motion -------------------------------------------------------------------------
