@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exo_pin import symbolic
+from exo_pin import codegen
 from exo_pin.errors import ExoPinError
 from exo_pin.symbolic import (
     CompilationFallbackWarning,
@@ -529,7 +529,7 @@ def test_compiled_equals_sx_and_is_cached(tmp_path: Path) -> None:
 
 def test_no_compiler_falls_back_with_a_warning(monkeypatch: pytest.MonkeyPatch, tmp_path: Path):
     _, sym = mirrored("double_pendulum")
-    monkeypatch.setattr(symbolic.shutil, "which", lambda _name: None)
+    monkeypatch.setattr(codegen.shutil, "which", lambda _name: None)
     with pytest.warns(CompilationFallbackWarning, match="no C compiler 'gcc' found on PATH"):
         result = compile_function(sym.rnea, cache_dir=tmp_path)
     assert not result.compiled and result.function is sym.rnea and result.library is None
