@@ -23,6 +23,12 @@ def add(sub: argparse._SubParsersAction) -> None:
         metavar="FILE",
         help="gait file (.mot/.sto/.gcd/.csv); default: the normative curves of gaitutils",
     )
+    p.add_argument("--side", default="r", choices=("r", "l"), help="which leg (default r)")
+    p.add_argument(
+        "--no-stroke-check",
+        action="store_true",
+        help="show the gait even where the CS leaves its stroke",
+    )
     p.add_argument(
         "--stiffness",
         type=number_arg("N/mm"),
@@ -40,43 +46,30 @@ def add(sub: argparse._SubParsersAction) -> None:
 
 
 def view_trajectory(args: argparse.Namespace) -> tuple[object, object, object, object, str]:
-    """THE MOTION THAT ``exo-pin view`` SHOWS: the one function to re-point at another pipeline.
+    """The motion ``exo-pin view`` shows: the torque study's closed motion over one cycle.
 
     Returns:
-        ``(mech, q, times_s, spring_force_N, source_label)``: the leg (``Mechanism``), its
-        assembled configurations ``(N, nq)``, their times ``(N,)`` [s] over one cycle sampled
-        uniformly on ``[0, T)``, the CS spring force ``(N,)`` [N] (> 0 compression) and a
-        line saying where the motion came from. Today: the torque study's closed motion and
-        spring force (``exo_pin.torques``); when that pipeline cannot be imported, the demo
-        motion of :func:`exo_pin.view.leg_trajectory_demo` with ``F = F0 + k·(L_ref − L)``.
+        ``(mech, q, times_s, spring_force_N, source_label)``: the leg, its assembled
+        configurations ``(N, nq)``, their times ``(N,)`` [s] sampled uniformly on ``[0, T)``,
+        the CS spring force ``(N,)`` [N] (> 0 compression) and where the motion came from.
     """
     from pathlib import Path
 
-    from ..errors import ParameterError
     from ..model import load_leg
+    from ..spring import SpringLaw
+    from ..torques import load_gait_input, run_torque_study
 
     mech = load_leg()
     params = mech.params
-    assert params is not None and mech.spring_joint is not None
+    assert params is not None
     k = params.k_N_per_mm if args.stiffness is None else args.stiffness
-    try:
-        from ..spring import SpringLaw
-        from ..torques import load_gait_input, run_torque_study
-    except ImportError as exc:
-        if args.gait:
-            raise ParameterError(
-                f"--gait needs the gait and torque pipeline, which cannot be imported ({exc})"
-            ) from None
-        from ..view import leg_trajectory_demo
-
-        q, times_s = leg_trajectory_demo(mech, args.samples)
-        length_m = q[:, mech.idx_q(mech.spring_joint)]
-        force = params.F0_N + 1000.0 * k * (float(mech.spring_reference_length_m) - length_m)
-        return mech, q, times_s, force, f"demo motion (no gait pipeline: {exc})"
-    gait = load_gait_input(args.gait)
+    gait = load_gait_input(args.gait, side=args.side)
     spring = SpringLaw.from_user(k, params.F0_N, float(mech.spring_reference_length_m))
-    result = run_torque_study(gait, spring, n_samples=args.samples, mech=mech).result
-    label = f"{Path(str(gait.source)).name} gait cycle (exo_pin.torques)"
+    study = run_torque_study(
+        gait, spring, n_samples=args.samples, mech=mech, check_stroke=not args.no_stroke_check
+    )
+    result = study.result
+    label = f"{Path(str(gait.source)).name} gait cycle, side {args.side}"
     return mech, result.motion.q, result.trajectory.time_s, result.spring_force_N, label
 
 
