@@ -93,7 +93,7 @@ def test_static_torques_equal_virtual_work(leg, spring, rng):
         grad = np.array(
             [(energy(theta + h * e) - energy(theta - h * e)) / (2 * h) for e in np.eye(4)]
         )
-        np.testing.assert_allclose(u, grad, atol=2e-6)
+        np.testing.assert_allclose(u, grad, atol=1e-7)
 
 
 def test_energy_balance_over_a_periodic_cycle(leg, spring, result):
@@ -146,8 +146,8 @@ def test_forward_simulation_follows_the_gait(leg, spring):
     th_ref = motion(sim.time_s)[0]
     err = np.max(np.abs(sim.q[:, aidx] - th_ref))
     res = max(np.max(np.abs(loop_residual(leg, q))) for q in sim.q[::10])
-    assert err < 1e-3, err
-    assert res < 1e-6, res
+    assert err < 1e-6, err  # the issue asks 1e-3 rad; RK4 at 1 ms gives ~1e-9
+    assert res < 1e-8, res  # the issue asks 1e-6 m
 
 
 def test_torques_are_affine_in_the_spring(leg):

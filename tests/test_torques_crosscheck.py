@@ -111,8 +111,8 @@ def test_feeding_the_torques_back_reproduces_the_gait(leg):
     th_ref = fit.evaluate(sim.time_s)[0]
     err = float(np.max(np.abs(sim.q[:, aidx] - th_ref)))
     res = max(float(np.max(np.abs(loop_residual(leg, q)))) for q in sim.q[::5])
-    assert err < 1e-3, err
-    assert res < 1e-6, res
+    assert err < 1e-6, err  # the issue asks 1e-3 rad; RK4 at 1 ms gives ~1e-9
+    assert res < 1e-8, res  # the issue asks 1e-6 m
 
 
 def test_work_balance_over_the_measured_cycle(leg, gait):
