@@ -340,10 +340,7 @@ def optimise_spring(
     }
     opts.update(ipopt_options or {})
     solver = ca.nlpsol("spring_design", "ipopt", {"x": z, "f": obj, "g": g}, opts)
-    z0 = [
-        0.5 * (lbx[0] + ubx[0]) if b.k_max_N_per_m < 1e9 else 1.0,
-        float(np.clip(0.0, b.F0_min_N, b.F0_max_N)),
-    ]
+    z0 = [0.5 * (lbx[0] + ubx[0]), float(np.clip(0.0, b.F0_min_N, b.F0_max_N))]
     if s is not None:
         z0.append(float(np.max(np.abs(problem.u0_Nm))))
     sol, log = _captured_solve(lambda: solver(x0=z0, lbx=lbx, ubx=ubx, lbg=-ca.inf, ubg=0.0))

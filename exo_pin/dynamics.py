@@ -207,6 +207,7 @@ class TorqueResult:
         spring_length_m, spring_compression_m: ``L`` and ``x = L_ref − L`` [m].
         spring_force_N: the spring force along the strut (> 0 pushes ``A5`` away from ``A6``).
         spring_slack: where a compression-only spring carries no load.
+        spring_speed_m_s: ``dL/dt``, the CS extension rate [m/s].
         tau_Nm, tau_nospring_Nm: human-joint torques with and without the spring, ``(N, 4)``.
         knee_pin_force_N, cs_pin_force_N: force of the rear chain on the front chain at each
             pin, study axes ``(x forward, y down)``, ``(N, 2)``; with the spring.
@@ -223,6 +224,7 @@ class TorqueResult:
     spring_compression_m: NDArray[np.float64]
     spring_force_N: NDArray[np.float64]
     spring_slack: NDArray[np.bool_]
+    spring_speed_m_s: NDArray[np.float64]
     tau_Nm: NDArray[np.float64]
     tau_nospring_Nm: NDArray[np.float64]
     knee_pin_force_N: NDArray[np.float64]
@@ -243,16 +245,7 @@ class TorqueResult:
     @property
     def spring_power_W(self) -> NDArray[np.float64]:
         """Power the spring delivers to the mechanism, ``F·dL/dt`` [W]."""
-        j = self._spring_col
-        return self.spring_force_N * self.motion.v[:, j]
-
-    @property
-    def _spring_col(self) -> int:
-        # The CS slide is the joint whose coordinate equals the spring length.
-        cols = np.flatnonzero(
-            np.all(np.isclose(self.motion.q, self.spring_length_m[:, None]), axis=0)
-        )
-        return int(cols[0])
+        return self.spring_force_N * self.spring_speed_m_s
 
 
 def _cycle_weights(time_s: NDArray[np.float64], period_s: float | None) -> NDArray[np.float64]:
@@ -302,12 +295,12 @@ def leg_torques(
     study = study_from_leg_q(motion.q, mech)
     length = study["spring_length_m"]
 
+    if mech.plane_rows != (0, 2):
+        raise ExoPinError("the leg's loops must lie in the x-z plane")
+
     def pin_force(lam_: NDArray[np.float64], k: int) -> NDArray[np.float64]:
         # (x, z) world components → the study's (x, y) = (x, −z).
-        fx, fz = lam_[:, 2 * k], lam_[:, 2 * k + 1]
-        if mech.plane_rows != (0, 2):
-            raise ExoPinError("the leg's loops must lie in the x-z plane")
-        return np.stack([fx, -fz], axis=1)
+        return np.stack([lam_[:, 2 * k], -lam_[:, 2 * k + 1]], axis=1)
 
     names = [lp.name for lp in mech.loops]
     knee, cs = names.index("knee_pin"), names.index("cs_pin")
@@ -322,6 +315,7 @@ def leg_torques(
         spring_compression_m=spring.reference_length_m - length,
         spring_force_N=spring.force(length),
         spring_slack=spring.slack(length),
+        spring_speed_m_s=motion.v[:, mech.idx_q(mech.spring_joint)],
         tau_Nm=u,
         tau_nospring_Nm=u0,
         knee_pin_force_N=pin_force(lam, knee),
