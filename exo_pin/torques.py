@@ -233,6 +233,8 @@ def format_summary(study: TorqueStudy, progress: Callable[[str], None] | None = 
         + (", compression-only" if sp["compression_only"] else "")
         + f", L_ref = {sp['reference_length_m'] * 1000:.2f} mm",
         "",
+        "torque the wearer supplies; change = with the spring against without; "
+        "W+/W- = positive/negative work per cycle (with the spring)",
         f"{'joint':<7}{'peak [N·m]':>12}{'no spring':>11}{'change':>9}"
         f"{'RMS [N·m]':>12}{'no spring':>11}{'change':>9}{'W+ [J]':>9}{'W- [J]':>9}",
     ]
