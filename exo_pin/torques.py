@@ -238,10 +238,6 @@ def format_summary(study: TorqueStudy, progress: Callable[[str], None] | None = 
         f"{'joint':<7}{'peak [N·m]':>12}{'no spring':>11}{'change':>9}"
         f"{'RMS [N·m]':>12}{'no spring':>11}{'change':>9}{'W+ [J]':>9}{'W- [J]':>9}",
     ]
-    lines.append(
-        "(torque the wearer supplies; change = with the spring against without; "
-        "W+/W- = positive/negative work per cycle with the spring)"
-    )
     for name, j in s["joints"].items():
 
         def pct(v: float | None) -> str:
