@@ -20,6 +20,7 @@ from .conftest import shared_gait_file
 GAITS = {
     "default": lambda: None,
     "subject01_r": lambda: shared_gait_file("opensim-subject01-walk", "subject01_walk_IK.mot"),
+    "subject01_l": lambda: shared_gait_file("opensim-subject01-walk", "subject01_walk_IK.mot"),
     "normal_mot": lambda: shared_gait_file("opensim-normal-cycle", "normal.mot"),
 }
 SPRINGS = {
@@ -36,7 +37,8 @@ def lagrange(leg):
 
 @pytest.fixture(scope="module", params=sorted(GAITS))
 def gait(request):
-    return load_gait_input(GAITS[request.param]())
+    side = "l" if request.param.endswith("_l") else "r"
+    return load_gait_input(GAITS[request.param](), side=side)
 
 
 @pytest.mark.parametrize("spring_name", sorted(SPRINGS))
