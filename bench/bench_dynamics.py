@@ -63,7 +63,9 @@ def run() -> list[Row]:
     rows.append(("  max |u mirror − u Pinocchio|", float(np.max(np.abs(u_mir - u_pin))), "N·m"))
 
     t = median_time(lambda: run_torque_study(gait, spring, mech=leg, n_samples=200), repeats=3)
-    rows.append(("whole torque route (closure, motion, ID ×2), 200 samples", 200 / t, "samples/s"))
+    rows.append(
+        ("whole torque route (closure, motion, ID ±spring), 200 samples", 200 / t, "samples/s")
+    )
 
     with tempfile.TemporaryDirectory() as tmp:
         exe = Path(sys.executable).with_name("exo-pin")

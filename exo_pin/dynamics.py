@@ -124,6 +124,38 @@ def passive_forces(mech: Mechanism, spring: SpringLaw | None, q: ArrayLike) -> N
     return tau
 
 
+def _system(
+    mech: Mechanism,
+    Q: NDArray[np.float64],
+    V: NDArray[np.float64] | None = None,
+    A: NDArray[np.float64] | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+    """``[S Jᵀ]`` per sample ``(N, nv, nv)`` and, given ``V`` and ``A``, ``rnea`` ``(N, nv)``."""
+    n, nv = Q.shape
+    aidx = mech.actuated_idx
+    n_act = aidx.size
+    lhs = np.zeros((n, nv, nv))
+    lhs[:, aidx, np.arange(n_act)] = 1.0
+    rnea = None if V is None or A is None else np.empty((n, nv))
+    model, data = mech.model, mech.new_data()
+    for i in range(n):
+        if rnea is not None:
+            rnea[i] = pin.rnea(model, data, Q[i], V[i], A[i])  # type: ignore[index]
+        lhs[i, :, n_act:] = loop_jacobian(mech, Q[i], data).T
+    return lhs, rnea
+
+
+def _solve(lhs: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Solve ``lhs·x = rhs`` per sample, ``rhs`` ``(N, nv, k)``."""
+    try:
+        return np.linalg.solve(lhs, rhs)
+    except np.linalg.LinAlgError:
+        raise ExoPinError(
+            "the closed-chain inverse dynamics is singular (the loop Jacobian and the actuated "
+            "joints do not span the motion): the mechanism is at a singular configuration"
+        ) from None
+
+
 def inverse_dynamics(
     mech: Mechanism,
     q: ArrayLike,
@@ -147,25 +179,12 @@ def inverse_dynamics(
     Q = np.atleast_2d(np.asarray(q, dtype=float))
     V = np.atleast_2d(np.asarray(v, dtype=float))
     A = np.atleast_2d(np.asarray(a, dtype=float))
-    n, nv = Q.shape
-    rhs = np.empty((n, nv))
-    lhs = np.zeros((n, nv, nv))
-    aidx = mech.actuated_idx
-    n_act = aidx.size
-    lhs[:, aidx, np.arange(n_act)] = 1.0
-    model, data = mech.model, mech.new_data()
-    for i in range(n):
-        rhs[i] = pin.rnea(model, data, Q[i], V[i], A[i])
-        lhs[i, :, n_act:] = loop_jacobian(mech, Q[i], data).T
+    lhs, rhs = _system(mech, Q, V, A)
+    assert rhs is not None
     if tau_passive is not None:
-        rhs -= np.atleast_2d(np.asarray(tau_passive, dtype=float))
-    try:
-        sol = np.linalg.solve(lhs, rhs[..., None])[..., 0]
-    except np.linalg.LinAlgError:
-        raise ExoPinError(
-            "the closed-chain inverse dynamics is singular (the loop Jacobian and the actuated "
-            "joints do not span the motion): the mechanism is at a singular configuration"
-        ) from None
+        rhs = rhs - np.atleast_2d(np.asarray(tau_passive, dtype=float))
+    sol = _solve(lhs, rhs[..., None])[..., 0]
+    n_act = len(mech.actuated)
     u, lam = sol[:, :n_act], sol[:, n_act:]
     if np.ndim(q) == 1:
         return u[0], lam[0]
@@ -182,17 +201,10 @@ def spring_lever(mech: Mechanism, q: ArrayLike) -> NDArray[np.float64]:
     if mech.spring_joint is None:
         raise ExoPinError("the mechanism declares no spring joint")
     Q = np.atleast_2d(np.asarray(q, dtype=float))
-    n, nv = Q.shape
-    aidx = mech.actuated_idx
-    n_act = aidx.size
-    lhs = np.zeros((n, nv, nv))
-    lhs[:, aidx, np.arange(n_act)] = 1.0
-    data = mech.new_data()
-    for i in range(n):
-        lhs[i, :, n_act:] = loop_jacobian(mech, Q[i], data).T
-    rhs = np.zeros((n, nv, 1))
+    lhs, _ = _system(mech, Q)
+    rhs = np.zeros((*Q.shape, 1))
     rhs[:, mech.idx_q(mech.spring_joint), 0] = 1.0
-    return np.linalg.solve(lhs, rhs)[:, :n_act, 0]
+    return _solve(lhs, rhs)[:, : len(mech.actuated), 0]
 
 
 @dataclass(frozen=True)
@@ -289,9 +301,18 @@ def leg_torques(
     if mech.spring_joint is None:
         raise ExoPinError("the mechanism declares no spring joint; leg_torques needs the leg")
     motion = close_trajectory(mech, traj, check_limits=check_limits)
-    tau_p = passive_forces(mech, spring, motion.q)
-    u, lam = inverse_dynamics(mech, motion.q, motion.v, motion.a, tau_p)
-    u0, lam0 = inverse_dynamics(mech, motion.q, motion.v, motion.a, None)
+    # One system for both: [S Jᵀ][u0; λ0] = rnea and [S Jᵀ][c; μ] = e_spring, then
+    # with the spring (u; λ) = (u0; λ0) − F·(c; μ), exactly (the system is linear).
+    lhs, rnea = _system(mech, motion.q, motion.v, motion.a)
+    assert rnea is not None
+    e_spring = np.zeros_like(rnea)
+    e_spring[:, mech.idx_q(mech.spring_joint)] = 1.0
+    sol = _solve(lhs, np.stack([rnea, e_spring], axis=-1))
+    n_act = len(mech.actuated)
+    force = spring.force(motion.q[:, mech.idx_q(mech.spring_joint)])
+    with_spring = sol[..., 0] - force[:, None] * sol[..., 1]
+    u0, lam0 = sol[:, :n_act, 0], sol[:, n_act:, 0]
+    u, lam = with_spring[:, :n_act], with_spring[:, n_act:]
     study = study_from_leg_q(motion.q, mech)
     length = study["spring_length_m"]
 
@@ -313,7 +334,7 @@ def leg_torques(
         beta1_rad=study["beta1_rad"],
         spring_length_m=length,
         spring_compression_m=spring.reference_length_m - length,
-        spring_force_N=spring.force(length),
+        spring_force_N=force,
         spring_slack=spring.slack(length),
         spring_speed_m_s=motion.v[:, mech.idx_q(mech.spring_joint)],
         tau_Nm=u,
