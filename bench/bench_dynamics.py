@@ -18,17 +18,17 @@ from pathlib import Path
 
 import numpy as np
 
-from exo_pin.design import design_problem, optimise_spring, rms_closed_form
-from exo_pin.design_geometry import optimise_spring_and_pin
-from exo_pin.dynamics import close_trajectory, inverse_dynamics, passive_forces
-from exo_pin.model import load_leg
-from exo_pin.spring import SpringLaw
-from exo_pin.symbolic import (
+from exo_pin.design.fixed_geometry import design_problem, optimise_spring, rms_closed_form
+from exo_pin.design.pin_position import optimise_spring_and_pin
+from exo_pin.dynamics.inverse import close_trajectory, inverse_dynamics, passive_forces
+from exo_pin.dynamics.spring import SpringLaw
+from exo_pin.mechanism.model import load_leg
+from exo_pin.study.torques import load_gait_input, run_torque_study, sample_cycle
+from exo_pin.symbolic.mirror import (
     CompilationFallbackWarning,
     closed_chain_inverse_dynamics,
     compile_function,
 )
-from exo_pin.torques import load_gait_input, run_torque_study, sample_cycle
 
 from .bench_kinematics import median_time
 

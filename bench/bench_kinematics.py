@@ -7,10 +7,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from exo_pin.closure import solve_closure
-from exo_pin.kinematics import closed_form
-from exo_pin.model import load_leg
-from exo_pin.workspace import STUDY_RANGES_DEG, spring_workspace
+from exo_pin.mechanism.closure import solve_closure
+from exo_pin.mechanism.kinematics import closed_form
+from exo_pin.mechanism.model import load_leg
+from exo_pin.mechanism.workspace import STUDY_RANGES_DEG, spring_workspace
 
 
 def median_time(fn: Callable[[], object], repeats: int = 5) -> float:

@@ -1,7 +1,7 @@
 """Benchmark: RNEA samples per second, Pinocchio's Python loop against the CasADi mirror.
 
 Over 1000 seeded samples of (q, v, a), median of 5 repeats, on the leg (when
-``exo_pin.model.load_leg`` works) and on the UR5 of example-robot-data (when installed):
+``exo_pin.mechanism.model.load_leg`` works) and on the UR5 of example-robot-data (when installed):
 
 - ``pin.rnea`` in a Python loop,
 - the mirror's SX ``Function`` in a Python loop,
@@ -23,7 +23,12 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from exo_pin.symbolic import CompilationFallbackWarning, batch, build_symbolic, compile_function
+from exo_pin.symbolic.mirror import (
+    CompilationFallbackWarning,
+    batch,
+    build_symbolic,
+    compile_function,
+)
 
 N_SAMPLES = 1000
 REPEATS = 5
@@ -46,7 +51,7 @@ def _models() -> list[tuple[str, pin.Model]]:
     """The leg and the UR5, whichever are available."""
     out: list[tuple[str, pin.Model]] = []
     try:
-        from exo_pin.model import load_leg
+        from exo_pin.mechanism.model import load_leg
 
         out.append(("leg", load_leg().model))
     except (ImportError, OSError, ValueError, RuntimeError) as exc:  # leg not ready: say so

@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exo_pin.closure import dependent_motion, loop_jacobian, loop_residual, solve_closure
+from exo_pin.mechanism.closure import dependent_motion, loop_jacobian, loop_residual, solve_closure
 
 from .conftest import central_difference
 

@@ -9,18 +9,18 @@ import numpy as np
 import pytest
 
 from exo_pin.cli import main
-from exo_pin.design import (
+from exo_pin.design.fixed_geometry import (
     DesignBounds,
     design_problem,
     objective_value,
     optimise_spring,
     rms_closed_form,
 )
-from exo_pin.dynamics import leg_torques
+from exo_pin.design.study import parse_vary, run_spring_design
+from exo_pin.dynamics.inverse import leg_torques
+from exo_pin.dynamics.spring import SpringLaw
 from exo_pin.errors import OptimisationError, ParameterError
-from exo_pin.optimise import parse_vary, run_spring_design
-from exo_pin.spring import SpringLaw
-from exo_pin.torques import load_gait_input, run_torque_study, sample_cycle
+from exo_pin.study.torques import load_gait_input, run_torque_study, sample_cycle
 
 
 @pytest.fixture(scope="module")

@@ -6,8 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exo_pin.closure import solve_closure
-from exo_pin.dynamics import (
+from exo_pin.dynamics.inverse import (
     Trajectory,
     close_trajectory,
     inverse_dynamics,
@@ -15,9 +14,10 @@ from exo_pin.dynamics import (
     passive_forces,
     work_per_joint,
 )
+from exo_pin.dynamics.simulate import ForwardDynamics, simulate
+from exo_pin.dynamics.spring import SpringLaw
 from exo_pin.errors import ClosureError, ParameterError, StrokeError
-from exo_pin.simulate import ForwardDynamics, simulate
-from exo_pin.spring import SpringLaw
+from exo_pin.mechanism.closure import solve_closure
 
 PERIOD = 1.1
 OMEGA = 2 * np.pi / PERIOD
@@ -85,7 +85,7 @@ def test_static_torques_equal_virtual_work(leg, spring, rng):
         theta = OFFSET + rng.uniform(-1, 1, 4) * AMP
         q = solve_closure(leg, theta).q
         zero = np.zeros(4)
-        from exo_pin.closure import dependent_motion
+        from exo_pin.mechanism.closure import dependent_motion
 
         mo = dependent_motion(leg, q, zero, zero)
         u, _ = inverse_dynamics(leg, q, mo.v, mo.a, passive_forces(leg, spring, q))
@@ -124,7 +124,7 @@ def test_forward_simulation_follows_the_gait(leg, spring):
     """Feed the torques back (RK4, 1 ms) over one cycle: angles within 1e-3 rad, loops closed."""
     traj = trajectory(4)
     q0 = close_trajectory(leg, traj).q[0]
-    from exo_pin.closure import dependent_motion, loop_residual
+    from exo_pin.mechanism.closure import dependent_motion, loop_residual
 
     aidx = leg.actuated_idx
     data = leg.new_data()
@@ -228,8 +228,8 @@ def test_spring_energy_is_the_integral_of_its_force(leg):
 
 def test_spring_lever_is_the_length_sensitivity(leg, result):
     """Virtual work: the torque per newton of spring force is ∂L/∂θ (closed form, numerically)."""
-    from exo_pin.dynamics import spring_lever
-    from exo_pin.kinematics import closed_form
+    from exo_pin.dynamics.inverse import spring_lever
+    from exo_pin.mechanism.kinematics import closed_form
 
     c = spring_lever(leg, result.motion.q[::10])
     theta = result.trajectory.q_act[::10]

@@ -17,8 +17,7 @@ import pinocchio as pin
 import pytest
 
 from exo_pin.cli import main
-from exo_pin.closure import MotionSolution, dependent_motion, solve_closure
-from exo_pin.export import (
+from exo_pin.export.mjcf import (
     ExportError,
     mechanism_to_mjcf,
     mujoco_addresses,
@@ -26,7 +25,8 @@ from exo_pin.export import (
     mujoco_projected_torques,
     write_mjcf,
 )
-from exo_pin.model import Mechanism
+from exo_pin.mechanism.closure import MotionSolution, dependent_motion, solve_closure
+from exo_pin.mechanism.model import Mechanism
 
 N_SAMPLES = 100
 SPRING_N_PER_M = 2000.0  # the study's k = 2 N/mm
@@ -87,10 +87,10 @@ def _spring_force(mech: Mechanism, q: np.ndarray) -> np.ndarray:
 def test_export_does_not_import_mujoco() -> None:
     code = (
         "import sys\n"
-        "from exo_pin.export import mechanism_to_mjcf\n"
-        "from exo_pin.model import load_leg\n"
+        "from exo_pin.export.mjcf import mechanism_to_mjcf\n"
+        "from exo_pin.mechanism.model import load_leg\n"
         "assert mechanism_to_mjcf(load_leg()).startswith('<mujoco')\n"
-        "assert 'mujoco' not in sys.modules, 'exo_pin.export imported mujoco'\n"
+        "assert 'mujoco' not in sys.modules, 'exo_pin.export.mjcf imported mujoco'\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
 

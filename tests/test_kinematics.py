@@ -9,12 +9,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from exo_pin.closure import loop_residual, solve_closure
 from exo_pin.errors import ClosureError, StrokeError
-from exo_pin.kinematics import POINTS, closed_form, spring_reference_length_m
-from exo_pin.model import leg_points, leg_q_from_study, load_leg, study_from_leg_q
-from exo_pin.params import LegParams
-from exo_pin.workspace import STUDY_RANGES_DEG
+from exo_pin.mechanism.closure import loop_residual, solve_closure
+from exo_pin.mechanism.kinematics import POINTS, closed_form, spring_reference_length_m
+from exo_pin.mechanism.model import leg_points, leg_q_from_study, load_leg, study_from_leg_q
+from exo_pin.mechanism.params import LegParams
+from exo_pin.mechanism.workspace import STUDY_RANGES_DEG
 
 
 def test_neutral_posture_matches_the_spec():

@@ -1,7 +1,7 @@
 """The independent Lagrange model against hand formulas and an independent NumPy mechanics.
 
 The reference quantities here are rebuilt from the NumPy closed form
-(:func:`exo_pin.kinematics.closed_form`): centres of mass and body angles from the points,
+(:func:`exo_pin.mechanism.kinematics.closed_form`): centres of mass and body angles from the points,
 written out again in this file, differentiated by finite differences. Nothing here uses
 Pinocchio (the Pinocchio cross-check lives in ``test_dynamics_vs_lagrange.py``).
 """
@@ -17,10 +17,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from exo_pin.dynamics.lagrange import BODIES, LagrangeModel, build_lagrange
 from exo_pin.errors import ParameterError
-from exo_pin.kinematics import closed_form, spring_reference_length_m
-from exo_pin.lagrange import BODIES, LagrangeModel, build_lagrange
-from exo_pin.params import LegParams
+from exo_pin.mechanism.kinematics import closed_form, spring_reference_length_m
+from exo_pin.mechanism.params import LegParams
 
 K_STUDY = 2000.0  # the study's k = 2 N/mm [N/m]
 K_OPT = 5799.5  # the study's optimum 5.7995 N/mm [N/m]
@@ -163,7 +163,9 @@ def _eval(fun: ca.Function, n: int, *args: Any) -> np.ndarray:
 
 
 def test_importing_the_model_does_not_load_pinocchio():
-    code = "import sys, exo_pin.lagrange; assert 'pinocchio' not in sys.modules, 'pinocchio'"
+    code = (
+        "import sys, exo_pin.dynamics.lagrange; assert 'pinocchio' not in sys.modules, 'pinocchio'"
+    )
     subprocess.run([sys.executable, "-c", code], check=True)
 
 

@@ -5,7 +5,7 @@ import dataclasses
 import pytest
 
 from exo_pin.errors import ParameterError
-from exo_pin.params import DEFAULT_PARAMS_PATH, LegParams, load_params
+from exo_pin.mechanism.params import DEFAULT_PARAMS_PATH, LegParams, load_params
 
 
 def test_committed_file_holds_the_spec_values():

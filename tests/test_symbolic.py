@@ -1,4 +1,4 @@
-"""The CasADi mirror (:mod:`exo_pin.symbolic`) against Pinocchio, to 1e-10, at seeded states.
+"""The CasADi mirror (:mod:`exo_pin.symbolic.mirror`) against Pinocchio, to 1e-10, at seeded states.
 
 Models: fixed-base robots of ``example-robot-data`` (located through the installed
 distribution; skipped with a reason where absent), a small inline tree with every supported
@@ -20,9 +20,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exo_pin import codegen
 from exo_pin.errors import ExoPinError
-from exo_pin.symbolic import (
+from exo_pin.symbolic import codegen
+from exo_pin.symbolic.mirror import (
     CompilationFallbackWarning,
     SymbolicModel,
     UnknownFrameError,
@@ -158,11 +158,11 @@ def fourbar_model() -> tuple[pin.Model, list[pin.RigidConstraintModel]]:
 
 
 def leg() -> tuple[pin.Model, list[pin.RigidConstraintModel]]:
-    """The project's leg, or skip when :func:`exo_pin.model.load_leg` does not exist yet."""
+    """The project's leg, or skip when :func:`~exo_pin.mechanism.model.load_leg` is missing."""
     try:
-        from exo_pin.model import load_leg
+        from exo_pin.mechanism.model import load_leg
     except ImportError as exc:
-        pytest.skip(f"exo_pin.model.load_leg is not available: {exc}")
+        pytest.skip(f"exo_pin.mechanism.model.load_leg is not available: {exc}")
     mech = load_leg()
     return mech.model, list(mech.constraint_models)
 
@@ -175,9 +175,9 @@ def fixture_fourbar() -> tuple[pin.Model, list[pin.RigidConstraintModel]]:
     if not FOURBAR_FIXTURE.is_file():
         pytest.skip(f"{FOURBAR_FIXTURE} does not exist (the inline four-bar is tested instead)")
     try:
-        from exo_pin.model import load_mechanism
+        from exo_pin.mechanism.model import load_mechanism
     except ImportError as exc:
-        pytest.skip(f"exo_pin.model.load_mechanism is not available: {exc}")
+        pytest.skip(f"exo_pin.mechanism.model.load_mechanism is not available: {exc}")
     mech = load_mechanism(FOURBAR_FIXTURE)
     return mech.model, list(mech.constraint_models)
 

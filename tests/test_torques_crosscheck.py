@@ -8,12 +8,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exo_pin.closure import dependent_motion, loop_residual, solve_closure
-from exo_pin.dynamics import inverse_dynamics, passive_forces
-from exo_pin.lagrange import build_lagrange
-from exo_pin.simulate import simulate
-from exo_pin.spring import SpringLaw
-from exo_pin.torques import load_gait_input, run_torque_study
+from exo_pin.dynamics.inverse import inverse_dynamics, passive_forces
+from exo_pin.dynamics.lagrange import build_lagrange
+from exo_pin.dynamics.simulate import simulate
+from exo_pin.dynamics.spring import SpringLaw
+from exo_pin.mechanism.closure import dependent_motion, loop_residual, solve_closure
+from exo_pin.study.torques import load_gait_input, run_torque_study
 
 from .conftest import shared_gait_file
 
@@ -70,7 +70,7 @@ def test_compression_only_equals_lagrange(leg, lagrange):
 
 def test_mujoco_projected_inverse_dynamics(leg, gait):
     mujoco = pytest.importorskip("mujoco")
-    from exo_pin.export import mechanism_to_mjcf, mujoco_projected_torques
+    from exo_pin.export.mjcf import mechanism_to_mjcf, mujoco_projected_torques
 
     spring = SpringLaw.from_user(2.0, 0.0, leg.spring_reference_length_m)
     r = run_torque_study(gait, spring, mech=leg, check_stroke=False).result
@@ -157,7 +157,7 @@ def test_subject01_leaves_the_stroke_and_says_where(leg):
 
 
 def test_mirror_closed_chain_inverse_dynamics_equals_pinocchio(leg):
-    from exo_pin.symbolic import closed_chain_inverse_dynamics
+    from exo_pin.symbolic.mirror import closed_chain_inverse_dynamics
 
     gait = load_gait_input(None)
     spring = SpringLaw.from_user(2.0, 10.0, leg.spring_reference_length_m)

@@ -11,9 +11,9 @@ import pinocchio as pin
 import pytest
 
 from exo_pin.cli import main
-from exo_pin.model import DEFAULT_LOOPS_PATH, DEFAULT_URDF_PATH
-from exo_pin.params import DEFAULT_PARAMS_PATH, load_params
-from exo_pin.urdfgen import leg_loops_json, leg_urdf
+from exo_pin.mechanism.model import DEFAULT_LOOPS_PATH, DEFAULT_URDF_PATH
+from exo_pin.mechanism.params import DEFAULT_PARAMS_PATH, load_params
+from exo_pin.mechanism.urdfgen import leg_loops_json, leg_urdf
 
 
 def test_committed_files_are_reproduced_byte_for_byte():

@@ -24,8 +24,8 @@ import pytest
 
 from exo_pin.cli import main
 from exo_pin.errors import ParameterError
-from exo_pin.model import LEG_POINT_FRAMES, Mechanism
-from exo_pin.view import (
+from exo_pin.mechanism.model import LEG_POINT_FRAMES, Mechanism
+from exo_pin.view.animation import (
     COMPRESSION_RGB,
     FORCE_LEVELS,
     TENSION_RGB,
@@ -129,7 +129,7 @@ def test_force_levels_are_monotone_and_symmetric(rng: np.random.Generator) -> No
 
 
 def test_demo_trajectory_is_closed_and_in_stroke(leg: Mechanism) -> None:
-    from exo_pin.closure import loop_residual
+    from exo_pin.mechanism.closure import loop_residual
 
     q, t = leg_trajectory_demo(leg, 24)
     assert q.shape == (24, leg.model.nq) and np.all(np.diff(t) > 0)
@@ -178,7 +178,7 @@ def test_without_a_force_the_cs_keeps_its_colour_and_there_is_no_legend(
 
 
 def test_a_mechanism_without_visuals_is_refused(fourbar: Mechanism) -> None:
-    from exo_pin.closure import solve_closure
+    from exo_pin.mechanism.closure import solve_closure
 
     q = np.array([solve_closure(fourbar, [a]).q for a in (0.0, 0.1)])
     with pytest.raises(ParameterError, match="has no <visual> cylinders, spheres or boxes"):

@@ -6,13 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from exo_pin.closure import solve_closure
-from exo_pin.simulate import ForwardDynamics
+from exo_pin.dynamics.simulate import ForwardDynamics
+from exo_pin.mechanism.closure import solve_closure
 
 
 def test_constraint_dynamics_with_mu_zero_still_returns_nan(leg):
     """pin 4.1: a planar 3-D point loop has a zero out-of-plane row; with mu = 0 the proximal
-    solver returns NaN silently. exo_pin.simulate.ForwardDynamics uses mu = 1e-12 for that."""
+    solver returns NaN silently. exo_pin.dynamics.simulate.ForwardDynamics uses mu = 1e-12
+    for that."""
     q = solve_closure(leg, np.radians([2.0, 10.0, 20.0, 5.0])).q
     v = np.zeros(leg.model.nv)
     tau = np.zeros(leg.model.nv)
@@ -44,7 +45,7 @@ def test_constraint_jacobian_is_stale_without_calc(leg):
     """pin 4.1: getConstraintJacobian does not refresh the constraint data: without
     constraint_model.calc (after computeJointJacobians) it uses stale anchor placements and
     returns a wrong Jacobian, silently. exo_pin computes its loop Jacobian from frame
-    Jacobians instead (exo_pin.closure.loop_jacobian), and its tests call calc first."""
+    Jacobians instead (exo_pin.mechanism.closure.loop_jacobian), and its tests call calc first."""
     q = solve_closure(leg, np.radians([2.0, 10.0, 20.0, 5.0])).q
     data = leg.model.createData()
     cm = leg.constraint_models[0]

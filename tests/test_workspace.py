@@ -9,9 +9,9 @@ import pytest
 
 from exo_pin.cli import main
 from exo_pin.errors import ParameterError
-from exo_pin.kinematics import closed_form, spring_reference_length_m
-from exo_pin.params import LegParams
-from exo_pin.workspace import spring_workspace
+from exo_pin.mechanism.kinematics import closed_form, spring_reference_length_m
+from exo_pin.mechanism.params import LegParams
+from exo_pin.mechanism.workspace import spring_workspace
 
 # A longer rear strut leaves part of the grid where the rear link cannot reach the knee.
 LONG_STRUT = LegParams(l4_mm=950.0)

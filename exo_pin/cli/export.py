@@ -29,8 +29,8 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..errors import ParameterError
-    from ..export import ExportError, write_mjcf
-    from ..model import load_leg, load_mechanism
+    from ..export.mjcf import ExportError, write_mjcf
+    from ..mechanism.model import load_leg, load_mechanism
 
     if args.loops and not args.urdf:
         raise ParameterError("--loops needs --urdf (the default leg comes with its own loops)")

@@ -44,12 +44,12 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from ..design import DesignBounds
+    from ..design.fixed_geometry import DesignBounds
+    from ..design.study import objective_curve, parse_vary, run_spring_design
     from ..errors import ParameterError
-    from ..model import load_leg
-    from ..optimise import objective_curve, parse_vary, run_spring_design
-    from ..plots import plot_objective_curve
-    from ..torques import DEFAULT_SAMPLES, load_gait_input
+    from ..mechanism.model import load_leg
+    from ..report.plots import plot_objective_curve
+    from ..study.torques import DEFAULT_SAMPLES, load_gait_input
 
     t0 = time.perf_counter()
     vary = parse_vary(args.vary)

@@ -48,12 +48,12 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from .. import plots
+    from ..dynamics.spring import SpringLaw
     from ..gait.plot import plot_fit
-    from ..kinematics import closed_form
-    from ..model import load_leg
-    from ..spring import SpringLaw
-    from ..torques import (
+    from ..mechanism.kinematics import closed_form
+    from ..mechanism.model import load_leg
+    from ..report import plots
+    from ..study.torques import (
         CSV_COLUMNS,
         DEFAULT_SAMPLES,
         csv_table,

@@ -15,8 +15,8 @@ def add(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from ..params import DEFAULT_PARAMS_PATH
-    from ..urdfgen import write_leg_files
+    from ..mechanism.params import DEFAULT_PARAMS_PATH
+    from ..mechanism.urdfgen import write_leg_files
 
     params_path = Path(args.params) if args.params else DEFAULT_PARAMS_PATH
     out_dir = Path(args.out_dir) if args.out_dir else params_path.parent

@@ -55,9 +55,9 @@ def view_trajectory(args: argparse.Namespace) -> tuple[object, object, object, o
     """
     from pathlib import Path
 
-    from ..model import load_leg
-    from ..spring import SpringLaw
-    from ..torques import load_gait_input, run_torque_study
+    from ..dynamics.spring import SpringLaw
+    from ..mechanism.model import load_leg
+    from ..study.torques import load_gait_input, run_torque_study
 
     mech = load_leg()
     params = mech.params
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from ..view import LegAnimation, OutputExistsError
+    from ..view.animation import LegAnimation, OutputExistsError
 
     if args.html and Path(args.html).exists() and not args.force:
         raise OutputExistsError(Path(args.html))  # before the work, not after

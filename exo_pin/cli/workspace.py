@@ -18,9 +18,9 @@ def run(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
-    from ..params import DEFAULT_PARAMS_PATH, load_params
-    from ..plots import plot_workspace
-    from ..workspace import spring_workspace
+    from ..mechanism.params import DEFAULT_PARAMS_PATH, load_params
+    from ..mechanism.workspace import spring_workspace
+    from ..report.plots import plot_workspace
 
     params = load_params(args.params or DEFAULT_PARAMS_PATH)
     out = Path(args.out)

@@ -17,9 +17,9 @@ from numpy.typing import NDArray
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from .dynamics import TorqueResult
-    from .kinematics import LegPose
-    from .workspace import WorkspaceResult
+    from ..dynamics.inverse import TorqueResult
+    from ..mechanism.kinematics import LegPose
+    from ..mechanism.workspace import WorkspaceResult
 
 __all__ = [
     "angle_relations_figure",

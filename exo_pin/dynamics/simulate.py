@@ -14,8 +14,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .errors import ExoPinError
-from .model import Mechanism
+from ..errors import ExoPinError
+from ..mechanism.model import Mechanism
 
 __all__ = ["ForwardDynamics", "SimulationResult", "simulate"]
 

@@ -1,9 +1,9 @@
 """Closed-chain inverse dynamics with passive joints and the CS spring, on Pinocchio.
 
 Pinocchio has no inverse dynamics for a closed chain with passive joints; with the loop
-Jacobian ``J`` (in-plane rows, :func:`exo_pin.closure.loop_jacobian`) and the selection ``S`` of
-the actuated joints, the equations of motion ``M·a + h = S·u + τ_p + Jᵀ·λ`` are solved for the
-actuated torques ``u`` and the loop reactions ``λ`` together::
+Jacobian ``J`` (in-plane rows, :func:`exo_pin.mechanism.closure.loop_jacobian`) and the
+selection ``S`` of the actuated joints, the equations of motion ``M·a + h = S·u + τ_p + Jᵀ·λ``
+are solved for the actuated torques ``u`` and the loop reactions ``λ`` together::
 
     [S  Jᵀ] [u; λ] = rnea(q, v, a) − τ_p
 
@@ -20,9 +20,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .closure import dependent_motion, loop_jacobian, solve_closure
-from .errors import ClosureError, ExoPinError
-from .model import Mechanism, study_from_leg_q
+from ..errors import ClosureError, ExoPinError
+from ..mechanism.closure import dependent_motion, loop_jacobian, solve_closure
+from ..mechanism.model import Mechanism, study_from_leg_q
 from .spring import SpringLaw
 
 __all__ = [
@@ -289,7 +289,7 @@ def leg_torques(
     """The human-joint torques of the leg over a trajectory, with and without the spring.
 
     Args:
-        mech: the leg (from :func:`exo_pin.model.load_leg`).
+        mech: the leg (from :func:`exo_pin.mechanism.model.load_leg`).
         traj: ``θ1…θ4`` and their derivatives (study conventions; the leg's URDF coordinates of
             the human joints are the study's angles).
         spring: the CS spring law.

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import ParameterError
+from ..errors import ParameterError
 from .kinematics import closed_form, spring_reference_length_m
 from .params import LegParams
 

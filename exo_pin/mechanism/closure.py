@@ -1,4 +1,4 @@
-"""Numeric loop closure of any loaded :class:`~exo_pin.model.Mechanism`, on Pinocchio.
+"""Numeric loop closure of any loaded :class:`~exo_pin.mechanism.model.Mechanism`, on Pinocchio.
 
 - :func:`loop_residual` and :func:`loop_jacobian`: the in-plane position error of every loop
   (anchor a − anchor b, world frame) and its Jacobian ``J`` (``m × nv``).
@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import ClosureError, StrokeError
+from ..errors import ClosureError, StrokeError
 from .model import Mechanism
 
 __all__ = [

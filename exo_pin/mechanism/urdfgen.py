@@ -5,7 +5,7 @@ the two loop closures (knee pin, CS pin) are declared in a JSON sidecar that nam
 frames that must coincide. Standard URDF parsers never see the closures, so they load the file
 without complaint.
 
-Joint coordinates (the one convention this file fixes; :mod:`exo_pin.model` maps them):
+Joint coordinates (the one convention this file fixes; :mod:`exo_pin.mechanism.model` maps them):
 
 - ``waist``, ``hip``, ``ankle``: axis ``-y``, ``q = θ1, θ2, θ4``; ``knee``: axis ``+y``,
   ``q = θ3`` (flexion bends the shank backward). Front links hang along their local ``-z``.

@@ -1,7 +1,7 @@
 """The torque study over one gait cycle: gait fit → closed-loop motion → torques → summary.
 
 This is what ``exo-pin torques`` computes; the writers (CSV, JSON, PNG) live in the CLI and
-:mod:`exo_pin.plots`. The gait cycle is sampled uniformly, ``t_i = i·T/N`` for ``i < N``
+:mod:`exo_pin.report.plots`. The gait cycle is sampled uniformly, ``t_i = i·T/N`` for ``i < N``
 (no repeated end point), so sums over the samples are exact periodic quadratures.
 """
 
@@ -15,11 +15,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .dynamics import TorqueResult, Trajectory, leg_torques, work_per_joint
-from .errors import ParameterError
-from .gait import GaitCycle, GaitFit, GaitTrial, fit_gait, load_default_gait, load_gait
-from .model import Mechanism, load_leg
-from .spring import SpringLaw
+from ..dynamics.inverse import TorqueResult, Trajectory, leg_torques, work_per_joint
+from ..dynamics.spring import SpringLaw
+from ..errors import ParameterError
+from ..gait import GaitCycle, GaitFit, GaitTrial, fit_gait, load_default_gait, load_gait
+from ..mechanism.model import Mechanism, load_leg
 
 __all__ = [
     "CSV_COLUMNS",

@@ -1,11 +1,11 @@
 """The leg in a browser: a meshcat animation of a closed-loop motion, live or as one HTML file.
 
 :class:`LegAnimation` takes a trajectory of full configurations ``q`` of a
-:class:`~exo_pin.model.Mechanism` (every loop assembled), its times and, optionally, the CS
-spring force per sample. It draws the URDF's primitive visuals (cylinders, spheres, boxes) with
-meshcat geometry, posed from Pinocchio's geometry placements, looks at the sagittal x-z plane
-from the side, colours the CS by its spring force (:func:`force_colour`, with a legend in the
-scene) and plays the motion in a loop:
+:class:`~exo_pin.mechanism.model.Mechanism` (every loop assembled), its times and, optionally, the
+CS spring force per sample. It draws the URDF's primitive visuals (cylinders, spheres, boxes) with
+meshcat geometry, posed from Pinocchio's geometry placements, looks at the sagittal x-z plane from
+the side, colours the CS by its spring force (:func:`force_colour`, with a legend in the scene) and
+plays the motion in a loop:
 
 - :meth:`LegAnimation.live` serves it on the loopback address until Ctrl-C;
 - :meth:`LegAnimation.write_html` writes one self-contained page (meshcat's ``static_html``)
@@ -20,7 +20,7 @@ Notes on meshcat 0.3.2, measured:
 
 - Its server (``meshcat.servers.zmqserver``) binds ZeroMQ to ``127.0.0.1`` but its web port
   to every interface (tornado's ``Application.listen(port)`` without an address, although it
-  prints ``127.0.0.1`` in the URL). :func:`exo_pin.view_server.serve_main` runs the same
+  prints ``127.0.0.1`` in the URL). :func:`exo_pin.view.server.serve_main` runs the same
   server with its web application bound to ``127.0.0.1`` only.
 - The viewer's default camera looks edge-on at the x-z plane, and OrbitControls always aim at
   the scene origin. :class:`SideCamera` puts the camera on the ``−y`` side and shifts the leg so
@@ -49,10 +49,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .closure import loop_residual, solve_closure
-from .errors import ExoPinError, ParameterError
-from .model import Mechanism
-from .view_server import (
+from ..errors import ExoPinError, ParameterError
+from ..mechanism.closure import loop_residual, solve_closure
+from ..mechanism.model import Mechanism
+from .server import (
     LOOPBACK,
     LiveViewer,
     ViewerError,
@@ -237,7 +237,7 @@ def _urdf_text(mech: Mechanism) -> str:
     if mech.urdf_path is not None:
         return Path(mech.urdf_path).read_text()
     if mech.params is not None:
-        from .urdfgen import leg_urdf
+        from ..mechanism.urdfgen import leg_urdf
 
         return leg_urdf(mech.params)
     raise ParameterError(
@@ -341,7 +341,7 @@ class LegAnimation:
             if err > _ASSEMBLY_TOLERANCE_M:
                 raise ParameterError(
                     f"q[{i}] is not assembled: a loop is open by {err * 1000:.3g} mm "
-                    "(close it with exo_pin.closure.solve_closure)"
+                    "(close it with exo_pin.mechanism.closure.solve_closure)"
                 )
         f = None
         if self.spring_force_N is not None:
@@ -696,8 +696,8 @@ def leg_trajectory_demo(
     ``θ1 = 2°·sin 2φ``, hip ``θ2 = 20°·cos φ`` (flexed at heel strike), knee
     ``θ3 = 30°·(1 + cos(φ − φ_k))`` in ``[0°, 60°]`` peaking at 72 % of the cycle (swing), ankle
     ``θ4 = 10°·sin φ``; ``φ = 2π·t/period``. Each sample is closed with
-    :func:`~exo_pin.closure.solve_closure`, warm-started from the previous one; the knee never
-    extends past 0°, which keeps the CS inside its stroke.
+    :func:`~exo_pin.mechanism.closure.solve_closure`, warm-started from the previous one; the
+    knee never extends past 0°, which keeps the CS inside its stroke.
 
     Args:
         mech: the leg (its actuated joints are ``waist, hip, knee, ankle``).

@@ -1,9 +1,10 @@
 """The spring-design study behind ``exo-pin optimise``: optimum, comparisons, sensitivity.
 
-It samples the gait exactly as ``exo-pin torques`` does (same :func:`~exo_pin.torques.sample_cycle`
-and number of samples), so the two commands agree. With ``a5`` fixed the problem is the
-affine one of :mod:`exo_pin.design`; with ``a5`` varied it goes through the CasADi mirror
-(:mod:`exo_pin.design_geometry`) and the optimum is then re-evaluated with Pinocchio on a leg
+It samples the gait exactly as ``exo-pin torques`` does (same
+:func:`~exo_pin.study.torques.sample_cycle` and number of samples), so the two commands agree.
+With ``a5`` fixed the problem is the affine one of :mod:`exo_pin.design.fixed_geometry`; with
+``a5`` varied it goes through the CasADi mirror
+(:mod:`exo_pin.design.pin_position`) and the optimum is then re-evaluated with Pinocchio on a leg
 rebuilt with the new ``a5`` (the two must agree).
 """
 
@@ -15,7 +16,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .design import (
+from ..dynamics.spring import SpringLaw
+from ..errors import ParameterError
+from ..mechanism.model import Mechanism, load_leg
+from ..study.torques import DEFAULT_SAMPLES, GaitInput, run_torque_study
+from .fixed_geometry import (
     DesignBounds,
     DesignProblem,
     Objective,
@@ -23,11 +28,7 @@ from .design import (
     objective_value,
     optimise_spring,
 )
-from .design_geometry import optimise_spring_and_pin
-from .errors import ParameterError
-from .model import Mechanism, load_leg
-from .spring import SpringLaw
-from .torques import DEFAULT_SAMPLES, GaitInput, run_torque_study
+from .pin_position import optimise_spring_and_pin
 
 __all__ = ["VARIABLES", "SpringDesignStudy", "objective_curve", "parse_vary", "run_spring_design"]
 

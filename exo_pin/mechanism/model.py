@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import ModelFileError
+from ..errors import ModelFileError
 from .params import DEFAULT_PARAMS_PATH, LegParams, load_params
 
 __all__ = [
@@ -357,7 +357,7 @@ def leg_q_from_study(
     spring_length_m: ArrayLike,
     mech: Mechanism,
 ) -> NDArray[np.float64]:
-    """The leg's URDF coordinates ``q`` from the study's angles (see :mod:`exo_pin.urdfgen`).
+    """The leg's URDF coordinates ``q`` from the study's angles (see :mod:`.urdfgen`).
 
     Args:
         theta_rad: ``θ1…θ4`` [rad], shape ``(..., 4)``.

@@ -12,7 +12,7 @@ body's quantities are expressed in its joint frame, SI units throughout ([m], [r
 ``RevoluteUnaligned``/``PrismaticUnaligned``) are supported, so ``nq == nv`` and ``q̇ = v``.
 
 Everything is built explicitly by :func:`build_symbolic`; nothing is computed at import time.
-Batch evaluation and C code generation of these functions live in :mod:`exo_pin.codegen`
+Batch evaluation and C code generation of these functions live in :mod:`exo_pin.symbolic.codegen`
 (re-exported here).
 """
 
@@ -26,6 +26,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from ..errors import ExoPinError
 from .codegen import (
     CompilationFallbackWarning,
     CompiledFunction,
@@ -34,10 +35,9 @@ from .codegen import (
     compiled,
     default_cache_dir,
 )
-from .errors import ExoPinError
 
 if TYPE_CHECKING:
-    from .model import Mechanism
+    from ..mechanism.model import Mechanism
 
 __all__ = [
     "Anchor",
@@ -627,7 +627,7 @@ def _crba(model: pin.Model, joints: tuple[JointSpec, ...], limi: list[_SXPair], 
 
 
 def closed_chain_inverse_dynamics(mech: Mechanism) -> ca.Function:
-    """The mirror of :func:`exo_pin.dynamics.inverse_dynamics` for a loaded mechanism.
+    """The mirror of :func:`exo_pin.dynamics.inverse.inverse_dynamics` for a loaded mechanism.
 
     ``(q, v, a, tau_passive) -> (u, lam)`` from ``[S Jᵀ][u; λ] = rnea(q, v, a) − τ_p`` with the
     in-plane rows of the loop Jacobian, all in CasADi ``SX`` (map it, or compile it).

@@ -1,4 +1,4 @@
-"""The meshcat server of :mod:`exo_pin.view`, bound to the loopback address only.
+"""The meshcat server of :mod:`exo_pin.view.animation`, bound to the loopback address only.
 
 meshcat 0.3.2's own server binds its ZeroMQ socket to 127.0.0.1 but its web port to every
 interface; :func:`serve_main` runs meshcat's ``ZMQWebSocketBridge`` in a child process with the
@@ -22,7 +22,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from .errors import ExoPinError
+from ..errors import ExoPinError
 
 LOOPBACK = "127.0.0.1"
 """The only address the viewer's server listens on."""
@@ -102,7 +102,7 @@ class LiveViewer:
         Raises:
             ViewerError: the server did not report its URLs within 30 s or exited.
         """
-        package_root = str(Path(__file__).resolve().parent.parent)
+        package_root = str(Path(__file__).resolve().parents[2])
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(
             p for p in (package_root, env.get("PYTHONPATH", "")) if p
@@ -111,7 +111,7 @@ class LiveViewer:
             sys.executable,
             "-u",
             "-c",
-            "import sys; from exo_pin.view_server import serve_main; serve_main(sys.argv[1:])",
+            "import sys; from exo_pin.view.server import serve_main; serve_main(sys.argv[1:])",
         ]
         args += ["--parent", str(os.getpid())]
         if port is not None:
@@ -210,7 +210,7 @@ def serve_main(argv: Sequence[str]) -> None:
 
     from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
-    parser = argparse.ArgumentParser(prog="exo_pin.view server")
+    parser = argparse.ArgumentParser(prog="exo_pin.view.animation server")
     parser.add_argument("--port", type=int, default=None)
     parser.add_argument("--parent", type=int, default=None, help="exit when this process ends")
     args = parser.parse_args(list(argv))

@@ -2,7 +2,7 @@
 torques least over a gait cycle.
 
 For fixed geometry the torques are affine in ``(k, F0)``: ``u(t) = u0(t) − (F0 + k·x(t))·c(t)``
-with ``x = L_ref − L`` and ``c = ∂L/∂θ`` (:func:`exo_pin.dynamics.spring_lever`). Objectives
+with ``x = L_ref − L`` and ``c = ∂L/∂θ`` (:func:`exo_pin.dynamics.inverse.spring_lever`). Objectives
 over the cycle's uniform samples (joint weights ``w_i``, default 1):
 
 - ``rms``  = sqrt(mean_t Σ_i w_i·u_i²)  — a bounded linear least-squares problem;
@@ -35,10 +35,10 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from .dynamics import TorqueResult, spring_lever
-from .errors import OptimisationError, ParameterError
-from .model import Mechanism
-from .params import LegParams
+from ..dynamics.inverse import TorqueResult, spring_lever
+from ..errors import OptimisationError, ParameterError
+from ..mechanism.model import Mechanism
+from ..mechanism.params import LegParams
 
 __all__ = [
     "FORCE_SMOOTHING_N",

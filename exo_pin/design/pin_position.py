@@ -3,7 +3,7 @@
 Moving the CS pin ``A5`` along the shank changes the closure of the CS loop, the CS length
 along the gait and its reference length ``L_ref``, so the torques are no longer affine in the
 design. The problem is posed on the CasADi mirror of the same ``pin.Model``
-(:mod:`exo_pin.symbolic`) in simultaneous form: at each gait sample the passive positions,
+(:mod:`exo_pin.symbolic.mirror`) in simultaneous form: at each gait sample the passive positions,
 velocities and accelerations, the human torques ``u`` and the loop reactions ``λ`` are
 variables, tied by
 
@@ -24,11 +24,17 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from .design import FORCE_SMOOTHING_N, WORK_SMOOTHING_W, DesignBounds, Objective, _smooth_pos
-from .dynamics import TorqueResult
-from .errors import OptimisationError, ParameterError
-from .model import Mechanism
-from .symbolic import build_symbolic
+from ..dynamics.inverse import TorqueResult
+from ..errors import OptimisationError, ParameterError
+from ..mechanism.model import Mechanism
+from ..symbolic.mirror import build_symbolic
+from .fixed_geometry import (
+    FORCE_SMOOTHING_N,
+    WORK_SMOOTHING_W,
+    DesignBounds,
+    Objective,
+    _smooth_pos,
+)
 
 __all__ = ["GeometryDesignResult", "optimise_spring_and_pin"]
 
@@ -242,7 +248,7 @@ def optimise_spring_and_pin(
     }
     opts.update(ipopt_options or {})
     opti.solver("ipopt", opts)
-    from .design import _captured_solve
+    from .fixed_geometry import _captured_solve
 
     sol, log = _captured_solve(opti.solve_limited)
     stats = opti.stats()

@@ -13,11 +13,11 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import ParameterError
+from ..errors import ParameterError
 
 __all__ = ["DEFAULT_PARAMS_PATH", "LegParams", "load_params"]
 
-DEFAULT_PARAMS_PATH = Path(__file__).resolve().parent.parent / "urdf" / "exo_leg.toml"
+DEFAULT_PARAMS_PATH = Path(__file__).resolve().parents[2] / "urdf" / "exo_leg.toml"
 
 _SECTIONS = ("geometry", "mass", "spring", "environment")
 

@@ -1,10 +1,10 @@
 """An independent Lagrange model of the leg in the four minimal coordinates ``θ1…θ4``.
 
-This is the study's §5.1 (its eqs. 15–20) with the corrections of
-``../shared/design/mechanism.md``: the kinetic and potential energy of every moving body are
-written from the closed-form kinematics (:func:`exo_pin.kinematics.pose_expressions`, evaluated
-on CasADi ``SX`` symbols) and the equations of motion follow by automatic differentiation. It
-never uses Pinocchio, so it can verify the closed-chain inverse dynamics built on it.
+This is the study's §5.1 (its eqs. 15–20) with the corrections of ``../shared/design/mechanism.md``:
+the kinetic and potential energy of every moving body are written from the closed-form kinematics
+(:func:`~exo_pin.mechanism.kinematics.pose_expressions`, evaluated on CasADi ``SX`` symbols) and the
+equations of motion follow by automatic differentiation. It never uses Pinocchio, so it can verify
+the closed-chain inverse dynamics built on it.
 
 Study frame: x forward, y **down**, gravity ``g`` along +y, SI units ([m], [rad], [kg], [N],
 [N·m], [J]). The stiffness is in [N/m] here (the parameter file holds ``k_N_per_mm``).
@@ -22,14 +22,14 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import ParameterError
-from .kinematics import Ops, pose_expressions, spring_reference_length_m
-from .params import LegParams
+from ..errors import ParameterError
+from ..mechanism.kinematics import Ops, pose_expressions, spring_reference_length_m
+from ..mechanism.params import LegParams
 
 __all__ = ["BODIES", "CASADI_OPS", "Body", "LagrangeModel", "body_expressions", "build_lagrange"]
 
 CASADI_OPS = Ops(ca.sin, ca.cos, ca.atan2, ca.acos, ca.sqrt)
-"""The elementary functions of :class:`exo_pin.kinematics.Ops` for CasADi symbols."""
+"""The elementary functions of :class:`exo_pin.mechanism.kinematics.Ops` for CasADi symbols."""
 
 BODIES = (
     "waist",
@@ -77,7 +77,7 @@ def body_expressions(pose: dict[str, Any], params: LegParams, ops: Ops) -> tuple
     """The eight moving bodies from a closed-form pose (any backend).
 
     Args:
-        pose: the output of :func:`exo_pin.kinematics.pose_expressions`.
+        pose: the output of :func:`exo_pin.mechanism.kinematics.pose_expressions`.
         params: the leg parameters (masses [kg], lengths [mm]).
         ops: the elementary functions of the pose's backend.
 

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import ClosureError, StrokeError
+from ..errors import ClosureError, StrokeError
 from .params import LegParams
 
 __all__ = [

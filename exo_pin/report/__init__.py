@@ -1,0 +1,1 @@
+"""At the edge: printed tables, file writers and figures."""

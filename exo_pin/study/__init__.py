@@ -1,0 +1,1 @@
+"""The study's swing-leg torque study."""
