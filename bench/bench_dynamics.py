@@ -22,7 +22,7 @@ from exo_pin.design.fixed_geometry import design_problem, optimise_spring, rms_c
 from exo_pin.design.pin_position import optimise_spring_and_pin
 from exo_pin.dynamics.inverse import close_trajectory, inverse_dynamics, passive_forces
 from exo_pin.dynamics.spring import SpringLaw
-from exo_pin.mechanism.model import load_leg
+from exo_pin.mechanism.leg import load_leg
 from exo_pin.study.torques import load_gait_input, run_torque_study, sample_cycle
 from exo_pin.symbolic.mirror import (
     CompilationFallbackWarning,

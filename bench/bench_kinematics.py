@@ -9,7 +9,7 @@ import numpy as np
 
 from exo_pin.mechanism.closure import solve_closure
 from exo_pin.mechanism.kinematics import closed_form
-from exo_pin.mechanism.model import load_leg
+from exo_pin.mechanism.leg import load_leg
 from exo_pin.mechanism.workspace import STUDY_RANGES_DEG, spring_workspace
 
 

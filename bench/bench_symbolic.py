@@ -51,7 +51,7 @@ def _models() -> list[tuple[str, pin.Model]]:
     """The leg and the UR5, whichever are available."""
     out: list[tuple[str, pin.Model]] = []
     try:
-        from exo_pin.mechanism.model import load_leg
+        from exo_pin.mechanism.leg import load_leg
 
         out.append(("leg", load_leg().model))
     except (ImportError, OSError, ValueError, RuntimeError) as exc:  # leg not ready: say so

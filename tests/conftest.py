@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from exo_pin.mechanism.model import Mechanism, load_leg, load_mechanism
+from exo_pin.mechanism.leg import load_leg
+from exo_pin.mechanism.model import Mechanism, load_mechanism
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"

@@ -88,7 +88,7 @@ def test_export_does_not_import_mujoco() -> None:
     code = (
         "import sys\n"
         "from exo_pin.export.mjcf import mechanism_to_mjcf\n"
-        "from exo_pin.mechanism.model import load_leg\n"
+        "from exo_pin.mechanism.leg import load_leg\n"
         "assert mechanism_to_mjcf(load_leg()).startswith('<mujoco')\n"
         "assert 'mujoco' not in sys.modules, 'exo_pin.export.mjcf imported mujoco'\n"
     )

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from exo_pin.errors import ClosureError, StrokeError
 from exo_pin.mechanism.closure import loop_residual, solve_closure
 from exo_pin.mechanism.kinematics import POINTS, closed_form, spring_reference_length_m
-from exo_pin.mechanism.model import leg_points, leg_q_from_study, load_leg, study_from_leg_q
+from exo_pin.mechanism.leg import leg_points, leg_q_from_study, load_leg, study_from_leg_q
 from exo_pin.mechanism.params import LegParams
 from exo_pin.mechanism.workspace import STUDY_RANGES_DEG
 

@@ -10,7 +10,8 @@ import pinocchio as pin
 import pytest
 
 from exo_pin.errors import ModelFileError
-from exo_pin.mechanism.model import LEG_JOINTS, load_leg, load_mechanism, study_from_leg_q
+from exo_pin.mechanism.leg import LEG_JOINTS, load_leg, study_from_leg_q
+from exo_pin.mechanism.model import load_mechanism
 from exo_pin.mechanism.params import LegParams
 
 from .conftest import FIXTURES

@@ -160,7 +160,7 @@ def fourbar_model() -> tuple[pin.Model, list[pin.RigidConstraintModel]]:
 def leg() -> tuple[pin.Model, list[pin.RigidConstraintModel]]:
     """The project's leg, or skip when :func:`~exo_pin.mechanism.model.load_leg` is missing."""
     try:
-        from exo_pin.mechanism.model import load_leg
+        from exo_pin.mechanism.leg import load_leg
     except ImportError as exc:
         pytest.skip(f"exo_pin.mechanism.model.load_leg is not available: {exc}")
     mech = load_leg()

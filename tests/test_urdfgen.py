@@ -11,7 +11,7 @@ import pinocchio as pin
 import pytest
 
 from exo_pin.cli import main
-from exo_pin.mechanism.model import DEFAULT_LOOPS_PATH, DEFAULT_URDF_PATH
+from exo_pin.mechanism.leg import DEFAULT_LOOPS_PATH, DEFAULT_URDF_PATH
 from exo_pin.mechanism.params import DEFAULT_PARAMS_PATH, load_params
 from exo_pin.mechanism.urdfgen import leg_loops_json, leg_urdf
 

@@ -24,7 +24,8 @@ import pytest
 
 from exo_pin.cli import main
 from exo_pin.errors import ParameterError
-from exo_pin.mechanism.model import LEG_POINT_FRAMES, Mechanism
+from exo_pin.mechanism.leg import LEG_POINT_FRAMES
+from exo_pin.mechanism.model import Mechanism
 from exo_pin.view.animation import (
     COMPRESSION_RGB,
     FORCE_LEVELS,

@@ -30,7 +30,8 @@ def run(args: argparse.Namespace) -> int:
 
     from ..errors import ParameterError
     from ..export.mjcf import ExportError, write_mjcf
-    from ..mechanism.model import load_leg, load_mechanism
+    from ..mechanism.leg import load_leg
+    from ..mechanism.model import load_mechanism
 
     if args.loops and not args.urdf:
         raise ParameterError("--loops needs --urdf (the default leg comes with its own loops)")

@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     from ..design.fixed_geometry import DesignBounds
     from ..design.study import objective_curve, parse_vary, run_spring_design
     from ..errors import ParameterError
-    from ..mechanism.model import load_leg
+    from ..mechanism.leg import load_leg
     from ..report.plots import plot_objective_curve
     from ..study.torques import DEFAULT_SAMPLES, load_gait_input
 

@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     from ..dynamics.spring import SpringLaw
     from ..gait.plot import plot_fit
     from ..mechanism.kinematics import closed_form
-    from ..mechanism.model import load_leg
+    from ..mechanism.leg import load_leg
     from ..report import plots
     from ..study.torques import (
         CSV_COLUMNS,

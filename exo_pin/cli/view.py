@@ -56,7 +56,7 @@ def view_trajectory(args: argparse.Namespace) -> tuple[object, object, object, o
     from pathlib import Path
 
     from ..dynamics.spring import SpringLaw
-    from ..mechanism.model import load_leg
+    from ..mechanism.leg import load_leg
     from ..study.torques import load_gait_input, run_torque_study
 
     mech = load_leg()

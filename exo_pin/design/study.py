@@ -18,7 +18,8 @@ from numpy.typing import NDArray
 
 from ..dynamics.spring import SpringLaw
 from ..errors import ParameterError
-from ..mechanism.model import Mechanism, load_leg
+from ..mechanism.leg import load_leg
+from ..mechanism.model import Mechanism
 from ..study.torques import DEFAULT_SAMPLES, GaitInput, run_torque_study
 from .fixed_geometry import (
     DesignBounds,

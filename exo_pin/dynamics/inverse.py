@@ -22,7 +22,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ClosureError, ExoPinError
 from ..mechanism.closure import dependent_motion, loop_jacobian, solve_closure
-from ..mechanism.model import Mechanism, study_from_leg_q
+from ..mechanism.leg import study_from_leg_q
+from ..mechanism.model import Mechanism
 from .spring import SpringLaw
 
 __all__ = [

@@ -19,7 +19,8 @@ from ..dynamics.inverse import TorqueResult, Trajectory, leg_torques, work_per_j
 from ..dynamics.spring import SpringLaw
 from ..errors import ParameterError
 from ..gait import GaitCycle, GaitFit, GaitTrial, fit_gait, load_default_gait, load_gait
-from ..mechanism.model import Mechanism, load_leg
+from ..mechanism.leg import load_leg
+from ..mechanism.model import Mechanism
 
 __all__ = [
     "CSV_COLUMNS",
