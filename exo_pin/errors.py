@@ -7,6 +7,8 @@ came from (file, element, column, time) and what was expected.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 
 class ExoPinError(Exception):
     """Root of every error raised by exo-pin."""
@@ -76,3 +78,59 @@ class OptimisationError(ExoPinError):
         self.log = log
         text = message if not status else f"{message} (solver status: {status})"
         super().__init__(text)
+
+
+class UnsupportedJointError(ExoPinError, ValueError):
+    """The model has a joint that the mirror cannot reproduce.
+
+    Args:
+        joint_name: the joint's name in the model.
+        joint_id: its index in ``model.joints``.
+        joint_type: its Pinocchio short name, e.g. ``JointModelFreeFlyer``.
+        supported: the Pinocchio short names that are supported.
+    """
+
+    def __init__(
+        self, joint_name: str, joint_id: int, joint_type: str, supported: Sequence[str]
+    ) -> None:
+        self.joint_name = joint_name
+        self.joint_id = joint_id
+        self.joint_type = joint_type
+        super().__init__(
+            f"joint {joint_name!r} (id {joint_id}) is of type {joint_type}, which the CasADi "
+            f"mirror does not support; supported types: {', '.join(supported)} "
+            "(a fixed base, 1-dof revolute or prismatic joints; use a bounded 'revolute' "
+            "instead of 'continuous' in the URDF)"
+        )
+
+
+class UnknownFrameError(ExoPinError, ValueError):
+    """A frame or joint was asked for by a name or id that the model does not have.
+
+    Args:
+        kind: ``"frame"`` or ``"joint"``.
+        key: the name or id that was asked for.
+        known: the names that do exist.
+    """
+
+    def __init__(self, kind: str, key: object, known: Sequence[str]) -> None:
+        self.kind = kind
+        self.key = key
+        self.known = tuple(known)
+        shown = ", ".join(repr(k) for k in self.known[:30])
+        more = f" … ({len(self.known)} in all)" if len(self.known) > 30 else ""
+        super().__init__(f"no {kind} {key!r} in the model; known {kind}s: {shown}{more}")
+
+
+class UnsupportedConstraintError(ExoPinError, ValueError):
+    """A loop-closure constraint is not a 3D point coincidence in ``LOCAL_WORLD_ALIGNED``.
+
+    Args:
+        index: the constraint's position in the list given.
+        problem: what is wrong and what is expected.
+    """
+
+    def __init__(self, index: int, problem: str) -> None:
+        self.index = index
+        self.problem = problem
+        super().__init__(f"constraint {index}: {problem}")

@@ -20,14 +20,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exo_pin.errors import ExoPinError
+from exo_pin.errors import (
+    ExoPinError,
+    UnknownFrameError,
+    UnsupportedConstraintError,
+    UnsupportedJointError,
+)
 from exo_pin.symbolic import codegen
 from exo_pin.symbolic.mirror import (
     CompilationFallbackWarning,
     SymbolicModel,
-    UnknownFrameError,
-    UnsupportedConstraintError,
-    UnsupportedJointError,
     batch,
     build_symbolic,
     compile_function,

@@ -41,6 +41,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ExoPinError
+from ..mechanism.joints import JOINT_TYPES
 from ..mechanism.model import Mechanism
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -64,8 +65,6 @@ DEFAULT_TIMESTEP_S = 1e-3
 """The exported ``<option timestep>`` [s] (integrator RK4)."""
 
 _MJ_MINVAL = 1e-15
-_HINGE = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
-_SLIDE = {"JointModelPX": 0, "JointModelPY": 1, "JointModelPZ": 2}
 _VISUAL_RADIUS_M = 0.012
 
 
@@ -111,13 +110,13 @@ def _joint_kind_axis(model: pin.Model, i: int) -> tuple[str, NDArray[np.float64]
             f"joint {model.names[i]!r} has nq = {joint.nq}, nv = {joint.nv}: only one-dof "
             "revolute and prismatic joints can be exported"
         )
-    if kind in _HINGE or kind in _SLIDE:
-        axis = np.zeros(3)
-        axis[_HINGE.get(kind, _SLIDE.get(kind, 0))] = 1.0
-        return ("hinge" if kind in _HINGE else "slide"), axis
-    if kind in ("JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned"):
+    entry = JOINT_TYPES.get(kind)
+    if entry is not None:
+        mj_kind = "hinge" if entry.kind == "revolute" else "slide"
+        if entry.axis_index is not None:
+            return mj_kind, np.eye(3)[entry.axis_index]
         axis = np.asarray(joint.extract().axis, dtype=float)
-        return ("hinge" if "Revolute" in kind else "slide"), axis / np.linalg.norm(axis)
+        return mj_kind, axis / np.linalg.norm(axis)
     raise ExportError(
         f"joint {model.names[i]!r} is a {kind}: only revolute and prismatic joints "
         "(aligned or unaligned) can be exported"

@@ -18,6 +18,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ClosureError, StrokeError
+from .joints import is_prismatic
 from .model import Mechanism
 
 __all__ = [
@@ -182,8 +183,7 @@ def _check_limits(mech: Mechanism, q: NDArray[np.float64], q_act: NDArray[np.flo
     """Passive prismatic joints must end inside their limits (revolute ones may wind)."""
     model = mech.model
     for name in mech.passive:
-        kind = model.joints[model.getJointId(name)].shortname()
-        if not kind.startswith(("JointModelP", "JointModelPrismatic")):
+        if not is_prismatic(model.joints[model.getJointId(name)].shortname()):
             continue
         i = mech.idx_q(name)
         lo, hi = model.lowerPositionLimit[i], model.upperPositionLimit[i]

@@ -20,21 +20,12 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..errors import ModelFileError
+from .joints import JOINT_TYPES, is_prismatic
 from .params import LegParams
 
 __all__ = ["Loop", "Mechanism", "load_mechanism"]
 
 _PLANE_ROWS = {"xz": (0, 2), "xy": (0, 1), "yz": (1, 2)}
-_SUPPORTED = {
-    "JointModelRX",
-    "JointModelRY",
-    "JointModelRZ",
-    "JointModelPX",
-    "JointModelPY",
-    "JointModelPZ",
-    "JointModelRevoluteUnaligned",
-    "JointModelPrismaticUnaligned",
-}
 
 
 @dataclass(frozen=True)
@@ -187,7 +178,7 @@ def load_mechanism(
     names = tuple(model.names[i] for i in range(1, model.njoints))
     for i in range(1, model.njoints):
         kind = model.joints[i].shortname()
-        if kind not in _SUPPORTED:
+        if kind not in JOINT_TYPES:
             raise ModelFileError(
                 urdf_path,
                 f'joint "{model.names[i]}"',
@@ -269,10 +260,8 @@ def load_mechanism(
     spring_joint = spring_len = None
     if spring is not None:
         spring_joint = spring.get("joint")
-        prismatic = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
-        if (
-            spring_joint not in index
-            or model.joints[model.getJointId(spring_joint)].shortname() not in prismatic
+        if spring_joint not in index or not is_prismatic(
+            model.joints[model.getJointId(spring_joint)].shortname()
         ):
             raise ModelFileError(
                 loops_path,

@@ -13,20 +13,20 @@ body's quantities are expressed in its joint frame, SI units throughout ([m], [r
 
 Everything is built explicitly by :func:`build_symbolic`; nothing is computed at import time.
 Batch evaluation and C code generation of these functions live in :mod:`exo_pin.symbolic.codegen`
-(re-exported here).
+(re-exported here); the spatial algebra is :mod:`.spatial` and the two recursions :mod:`.rnea`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ExoPinError
+from ..errors import UnknownFrameError, UnsupportedConstraintError
 from .codegen import (
     CompilationFallbackWarning,
     CompiledFunction,
@@ -35,6 +35,8 @@ from .codegen import (
     compiled,
     default_cache_dir,
 )
+from .rnea import crba, rnea_pass
+from .spatial import JointSpec, SXPair, compose, joint_transform, read_joints
 
 if TYPE_CHECKING:
     from ..mechanism.model import Mechanism
@@ -46,9 +48,6 @@ __all__ = [
     "JointSpec",
     "LoopClosure",
     "SymbolicModel",
-    "UnknownFrameError",
-    "UnsupportedConstraintError",
-    "UnsupportedJointError",
     "batch",
     "build_symbolic",
     "closed_chain_inverse_dynamics",
@@ -57,237 +56,8 @@ __all__ = [
     "default_cache_dir",
 ]
 
-_ALIGNED: dict[str, tuple[Literal["revolute", "prismatic"], int]] = {
-    "JointModelRX": ("revolute", 0),
-    "JointModelRY": ("revolute", 1),
-    "JointModelRZ": ("revolute", 2),
-    "JointModelPX": ("prismatic", 0),
-    "JointModelPY": ("prismatic", 1),
-    "JointModelPZ": ("prismatic", 2),
-}
-_UNALIGNED: dict[str, Literal["revolute", "prismatic"]] = {
-    "JointModelRevoluteUnaligned": "revolute",
-    "JointModelPrismaticUnaligned": "prismatic",
-}
-SUPPORTED_JOINT_TYPES: tuple[str, ...] = (*_ALIGNED, *_UNALIGNED)
-
 Anchor = int | str | tuple[int | str, pin.SE3]
 """A point attached to the model: a frame id or name, or ``(joint id or name, placement)``."""
-
-
-class UnsupportedJointError(ExoPinError, ValueError):
-    """The model has a joint that the mirror cannot reproduce.
-
-    Args:
-        joint_name: the joint's name in the model.
-        joint_id: its index in ``model.joints``.
-        joint_type: its Pinocchio short name, e.g. ``JointModelFreeFlyer``.
-    """
-
-    def __init__(self, joint_name: str, joint_id: int, joint_type: str) -> None:
-        self.joint_name = joint_name
-        self.joint_id = joint_id
-        self.joint_type = joint_type
-        super().__init__(
-            f"joint {joint_name!r} (id {joint_id}) is of type {joint_type}, which the CasADi "
-            f"mirror does not support; supported types: {', '.join(SUPPORTED_JOINT_TYPES)} "
-            "(a fixed base, 1-dof revolute or prismatic joints; use a bounded 'revolute' "
-            "instead of 'continuous' in the URDF)"
-        )
-
-
-class UnknownFrameError(ExoPinError, ValueError):
-    """A frame or joint was asked for by a name or id that the model does not have.
-
-    Args:
-        kind: ``"frame"`` or ``"joint"``.
-        key: the name or id that was asked for.
-        known: the names that do exist.
-    """
-
-    def __init__(self, kind: str, key: object, known: Sequence[str]) -> None:
-        self.kind = kind
-        self.key = key
-        self.known = tuple(known)
-        shown = ", ".join(repr(k) for k in self.known[:30])
-        more = f" … ({len(self.known)} in all)" if len(self.known) > 30 else ""
-        super().__init__(f"no {kind} {key!r} in the model; known {kind}s: {shown}{more}")
-
-
-class UnsupportedConstraintError(ExoPinError, ValueError):
-    """A loop-closure constraint is not a 3D point coincidence in ``LOCAL_WORLD_ALIGNED``.
-
-    Args:
-        index: the constraint's position in the list given.
-        problem: what is wrong and what is expected.
-    """
-
-    def __init__(self, index: int, problem: str) -> None:
-        self.index = index
-        self.problem = problem
-        super().__init__(f"constraint {index}: {problem}")
-
-
-@dataclass(frozen=True, eq=False)
-class JointSpec:
-    """One joint of the mirrored model, read from the Pinocchio model.
-
-    Attributes:
-        id: index in ``model.joints`` (1 … njoints − 1).
-        name: joint name.
-        shortname: Pinocchio type, e.g. ``JointModelRZ``.
-        kind: ``"revolute"`` (q in [rad]) or ``"prismatic"`` (q in [m]).
-        axis: unit axis in the joint frame.
-        aligned: 0, 1 or 2 for an axis along x, y or z; ``None`` for an unaligned axis.
-        parent: index of the parent joint (0 is the universe).
-        idx_q: index of the joint's coordinate in q.
-        idx_v: index of the joint's coordinate in v.
-        placement_rotation: rotation of ``model.jointPlacements[id]`` (3×3).
-        placement_translation: translation of ``model.jointPlacements[id]`` [m].
-        armature: rotor inertia added to the joint [kg·m²] or [kg].
-    """
-
-    id: int
-    name: str
-    shortname: str
-    kind: Literal["revolute", "prismatic"]
-    axis: np.ndarray
-    aligned: int | None
-    parent: int
-    idx_q: int
-    idx_v: int
-    placement_rotation: np.ndarray
-    placement_translation: np.ndarray
-    armature: float
-
-
-def _read_joints(model: pin.Model) -> tuple[JointSpec, ...]:
-    """Read and check every joint of ``model`` (raises :class:`UnsupportedJointError`)."""
-    specs = []
-    for jid in range(1, model.njoints):
-        joint = model.joints[jid]
-        shortname = joint.shortname()
-        name = model.names[jid]
-        if shortname in _ALIGNED:
-            kind, aligned = _ALIGNED[shortname]
-            axis = np.eye(3)[aligned]
-        elif shortname in _UNALIGNED:
-            kind, aligned = _UNALIGNED[shortname], None
-            axis = np.asarray(joint.extract().axis, dtype=float).reshape(3)
-            norm = float(np.linalg.norm(axis))
-            if not norm > 0.0:
-                raise UnsupportedJointError(name, jid, f"{shortname} with a zero axis")
-            axis = axis / norm
-        else:
-            raise UnsupportedJointError(name, jid, shortname)
-        if joint.nq != 1 or joint.nv != 1:
-            raise UnsupportedJointError(name, jid, f"{shortname} (nq={joint.nq}, nv={joint.nv})")
-        placement = model.jointPlacements[jid]
-        specs.append(
-            JointSpec(
-                id=jid,
-                name=name,
-                shortname=shortname,
-                kind=kind,
-                axis=axis,
-                aligned=aligned,
-                parent=int(model.parents[jid]),
-                idx_q=int(joint.idx_q),
-                idx_v=int(joint.idx_v),
-                placement_rotation=np.array(placement.rotation),
-                placement_translation=np.array(placement.translation),
-                armature=float(model.armature[joint.idx_v]),
-            )
-        )
-    return tuple(specs)
-
-
-# ----------------------------------------------------------------------------- spatial algebra
-# A placement is a pair (R, p): x_parent = R·x_child + p. Motions are (v, w), forces (f, n).
-
-_SXPair = tuple[ca.SX, ca.SX]
-
-
-def _skew(p: ca.SX) -> ca.SX:
-    """The matrix [p]× with [p]×·x = p × x."""
-    return ca.vertcat(
-        ca.horzcat(0, -p[2], p[1]),
-        ca.horzcat(p[2], 0, -p[0]),
-        ca.horzcat(-p[1], p[0], 0),
-    )
-
-
-def _joint_transform(joint: JointSpec, qi: ca.SX) -> _SXPair:
-    """The joint's own motion X_J(q_i): rotation about, or translation along, its axis."""
-    if joint.kind == "prismatic":
-        return ca.SX.eye(3), ca.SX(ca.DM(joint.axis)) * qi
-    c, s = ca.cos(qi), ca.sin(qi)
-    if joint.aligned is not None:
-        k = joint.aligned
-        i, j = (k + 1) % 3, (k + 2) % 3
-        rot = ca.SX.eye(3)
-        rot[i, i], rot[i, j], rot[j, i], rot[j, j] = c, -s, s, c
-    else:  # Rodrigues: R = I + sin q [a]× + (1 − cos q) [a]×²
-        k_mat = ca.DM(_skew_np(joint.axis))
-        rot = ca.SX.eye(3) + s * k_mat + (1 - c) * ca.DM(k_mat @ k_mat)
-    return rot, ca.SX.zeros(3, 1)
-
-
-def _skew_np(p: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
-
-
-def _compose(a: _SXPair, b: _SXPair) -> _SXPair:
-    """(a·b): R = Ra·Rb, p = pa + Ra·pb."""
-    return a[0] @ b[0], a[1] + a[0] @ b[1]
-
-
-def _motion_act_inv(m: _SXPair, mot: _SXPair) -> _SXPair:
-    """m⁻¹ acting on a motion: (Rᵀ(v − p × w), Rᵀw)."""
-    rot, p = m
-    v, w = mot
-    return rot.T @ (v - ca.cross(p, w)), rot.T @ w
-
-
-def _force_act(m: _SXPair, frc: _SXPair) -> _SXPair:
-    """m acting on a force: (R f, R n + p × R f)."""
-    rot, p = m
-    rf = rot @ frc[0]
-    return rf, rot @ frc[1] + ca.cross(p, rf)
-
-
-def _motion_cross(m1: _SXPair, m2: _SXPair) -> _SXPair:
-    """m1 × m2 for motions: (w1 × v2 + v1 × w2, w1 × w2)."""
-    return ca.cross(m1[1], m2[0]) + ca.cross(m1[0], m2[1]), ca.cross(m1[1], m2[1])
-
-
-def _force_cross(m: _SXPair, frc: _SXPair) -> _SXPair:
-    """m ×* f for a motion m and a force f: (w × f, w × n + v × f)."""
-    return ca.cross(m[1], frc[0]), ca.cross(m[1], frc[1]) + ca.cross(m[0], frc[0])
-
-
-def _inertia_apply(inertia: pin.Inertia, mot: _SXPair) -> _SXPair:
-    """Spatial inertia times motion: f = m(v − c × w), n = I_c·w + c × f."""
-    mass = float(inertia.mass)
-    c = ca.DM(np.array(inertia.lever))
-    f = mass * (mot[0] - ca.cross(c, mot[1]))
-    return f, ca.DM(np.array(inertia.inertia)) @ mot[1] + ca.cross(c, f)
-
-
-def _act_inv_matrix(m: _SXPair) -> ca.SX:
-    """6×6 matrix of m⁻¹ acting on motions: [[Rᵀ, −Rᵀ[p]×], [0, Rᵀ]]."""
-    rt = m[0].T
-    return ca.vertcat(
-        ca.horzcat(rt, -rt @ _skew(m[1])),
-        ca.horzcat(ca.SX.zeros(3, 3), rt),
-    )
-
-
-def _subspace(joint: JointSpec) -> ca.DM:
-    """Motion subspace S (6×1) of the joint in its own frame."""
-    axis = joint.axis.reshape(3, 1)
-    zero = np.zeros((3, 1))
-    return ca.DM(np.vstack([axis, zero]) if joint.kind == "prismatic" else np.vstack([zero, axis]))
 
 
 # ----------------------------------------------------------------------------- the model
@@ -357,7 +127,7 @@ class SymbolicModel:
     _q: ca.SX = field(repr=False)
     _v: ca.SX = field(repr=False)
     _a: ca.SX = field(repr=False)
-    _oMi: tuple[_SXPair, ...] = field(repr=False)
+    _oMi: tuple[SXPair, ...] = field(repr=False)
     _frames: tuple[tuple[int, np.ndarray, np.ndarray], ...] = field(repr=False)
     _qdot_from_v: ca.DM = field(repr=False)
 
@@ -386,7 +156,7 @@ class SymbolicModel:
         """
         fid = self.frame_id(frame)
         parent, rot, p = self._frames[fid]
-        r_w, p_w = _compose(self._oMi[parent], (ca.DM(rot), ca.DM(p)))
+        r_w, p_w = compose(self._oMi[parent], (ca.DM(rot), ca.DM(p)))
         return ca.Function(
             f"frame_placement_{fid}",
             [self._q],
@@ -420,7 +190,7 @@ class SymbolicModel:
             raise UnsupportedConstraintError(0, "no constraint given")
         res = []
         for pair in anchors:
-            points = [_compose(self._oMi[jid], (ca.DM(rot), ca.DM(p)))[1] for jid, rot, p in pair]
+            points = [compose(self._oMi[jid], (ca.DM(rot), ca.DM(p)))[1] for jid, rot, p in pair]
             res.append(points[0] - points[1])
         r = ca.vertcat(*res)
         q, v, a = self._q, self._v, self._a
@@ -514,22 +284,22 @@ def build_symbolic(model: pin.Model) -> SymbolicModel:
     """
     if not isinstance(model, pin.Model):
         raise TypeError(f"model must be a pinocchio.Model, however it is {type(model).__name__}")
-    joints = _read_joints(model)
+    joints = read_joints(model)
     nq, nv = int(model.nq), int(model.nv)
     q, v, a = ca.SX.sym("q", nq), ca.SX.sym("v", nv), ca.SX.sym("a", nv)
-    limi: list[_SXPair] = [(ca.SX.eye(3), ca.SX.zeros(3, 1))]
-    omi: list[_SXPair] = [(ca.SX.eye(3), ca.SX.zeros(3, 1))]
+    limi: list[SXPair] = [(ca.SX.eye(3), ca.SX.zeros(3, 1))]
+    omi: list[SXPair] = [(ca.SX.eye(3), ca.SX.zeros(3, 1))]
     for joint in joints:
         placement = (ca.DM(joint.placement_rotation), ca.DM(joint.placement_translation))
-        lmi = _compose(placement, _joint_transform(joint, q[joint.idx_q]))
+        lmi = compose(placement, joint_transform(joint, q[joint.idx_q]))
         limi.append(lmi)
-        omi.append(_compose(omi[joint.parent], lmi))
+        omi.append(compose(omi[joint.parent], lmi))
 
     neg_g = np.concatenate([-np.array(model.gravity.linear), -np.array(model.gravity.angular)])
-    tau = _rnea(model, joints, limi, v, a, neg_g)
-    h = _rnea(model, joints, limi, v, None, neg_g)
-    g = _rnea(model, joints, limi, None, None, neg_g)
-    mass = _crba(model, joints, limi, nv)
+    tau = rnea_pass(model, joints, limi, v, a, neg_g)
+    h = rnea_pass(model, joints, limi, v, None, neg_g)
+    g = rnea_pass(model, joints, limi, None, None, neg_g)
+    mass = crba(model, joints, limi, nv)
 
     perm = np.zeros((nq, nv))
     for joint in joints:
@@ -554,76 +324,6 @@ def build_symbolic(model: pin.Model) -> SymbolicModel:
         ),
         _qdot_from_v=ca.DM(perm),
     )
-
-
-def _rnea(
-    model: pin.Model,
-    joints: tuple[JointSpec, ...],
-    limi: list[_SXPair],
-    vel: ca.SX | None,
-    acc: ca.SX | None,
-    base_acc: np.ndarray,
-) -> ca.SX:
-    """τ by one RNEA pass; ``None`` stands for an identically zero v or a.
-
-    ``base_acc`` is the universe's spatial acceleration (linear, angular), −g for gravity.
-    """
-    zero = (ca.SX.zeros(3, 1), ca.SX.zeros(3, 1))
-    vels: list[_SXPair] = [zero]
-    accs: list[_SXPair] = [(ca.SX(ca.DM(base_acc[:3])), ca.SX(ca.DM(base_acc[3:])))]
-    forces: list[_SXPair] = [zero]
-    for joint in joints:
-        lmi = limi[joint.id]
-        s = _subspace(joint)
-        s_lin, s_ang = s[:3], s[3:]
-        vj = zero if vel is None else (s_lin * vel[joint.idx_v], s_ang * vel[joint.idx_v])
-        vp = _motion_act_inv(lmi, vels[joint.parent])
-        vi = (vp[0] + vj[0], vp[1] + vj[1])
-        ap = _motion_act_inv(lmi, accs[joint.parent])
-        cor = _motion_cross(vi, vj)
-        ai = (ap[0] + cor[0], ap[1] + cor[1])
-        if acc is not None:
-            ai = (ai[0] + s_lin * acc[joint.idx_v], ai[1] + s_ang * acc[joint.idx_v])
-        inertia = model.inertias[joint.id]
-        ia = _inertia_apply(inertia, ai)
-        bias = _force_cross(vi, _inertia_apply(inertia, vi))
-        vels.append(vi)
-        accs.append(ai)
-        forces.append((ia[0] + bias[0], ia[1] + bias[1]))
-    tau = ca.SX.zeros(len(joints), 1)
-    for joint in reversed(joints):
-        fi = forces[joint.id]
-        tau[joint.idx_v] = ca.dot(_subspace(joint), ca.vertcat(*fi))
-        if acc is not None and joint.armature != 0.0:
-            tau[joint.idx_v] += joint.armature * acc[joint.idx_v]
-        if joint.parent > 0:
-            fp = _force_act(limi[joint.id], fi)
-            prev = forces[joint.parent]
-            forces[joint.parent] = (prev[0] + fp[0], prev[1] + fp[1])
-    return tau
-
-
-def _crba(model: pin.Model, joints: tuple[JointSpec, ...], limi: list[_SXPair], nv: int) -> ca.SX:
-    """Joint-space inertia matrix by the composite rigid body algorithm (full, symmetric)."""
-    composite: list[ca.SX] = [ca.SX.zeros(6, 6)] + [
-        ca.SX(ca.DM(np.array(model.inertias[j.id].matrix()))) for j in joints
-    ]
-    mass = ca.SX.zeros(nv, nv)
-    by_id = {j.id: j for j in joints}
-    for joint in reversed(joints):  # children have larger ids: composite[i] is complete here
-        b = _act_inv_matrix(limi[joint.id])
-        if joint.parent > 0:
-            composite[joint.parent] += b.T @ composite[joint.id] @ b
-        force = composite[joint.id] @ _subspace(joint)
-        mass[joint.idx_v, joint.idx_v] = ca.dot(_subspace(joint), force) + joint.armature
-        child = joint
-        while child.parent > 0:
-            force = _act_inv_matrix(limi[child.id]).T @ force
-            child = by_id[child.parent]
-            entry = ca.dot(_subspace(child), force)
-            mass[child.idx_v, joint.idx_v] = entry
-            mass[joint.idx_v, child.idx_v] = entry
-    return mass
 
 
 def closed_chain_inverse_dynamics(mech: Mechanism) -> ca.Function:
