@@ -8,6 +8,7 @@ came from (file, element, column, time) and what was expected.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 
 
 class ExoPinError(Exception):
@@ -134,3 +135,13 @@ class UnsupportedConstraintError(ExoPinError, ValueError):
         self.index = index
         self.problem = problem
         super().__init__(f"constraint {index}: {problem}")
+
+
+class OutputExistsError(ExoPinError, FileExistsError):
+    """A file the user named already exists and overwriting was not asked for."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        super().__init__(
+            f"{path} already exists; pass overwrite=True (exo-pin view: --force) to replace it"
+        )

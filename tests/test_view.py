@@ -23,21 +23,20 @@ import numpy as np
 import pytest
 
 from exo_pin.cli import main
-from exo_pin.errors import ParameterError
+from exo_pin.errors import OutputExistsError, ParameterError
 from exo_pin.mechanism.leg import LEG_POINT_FRAMES
 from exo_pin.mechanism.model import Mechanism
-from exo_pin.view.animation import (
+from exo_pin.view.animation import LegAnimation
+from exo_pin.view.camera import SideCamera
+from exo_pin.view.colours import (
     COMPRESSION_RGB,
     FORCE_LEVELS,
     TENSION_RGB,
     ZERO_FORCE_RGB,
-    LegAnimation,
-    OutputExistsError,
-    SideCamera,
     force_colour,
     force_level,
-    leg_trajectory_demo,
 )
+from exo_pin.view.demo import leg_trajectory_demo
 
 CHROMIUM = shutil.which("chromium")
 needs_chromium = pytest.mark.skipif(

@@ -78,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from ..view.animation import LegAnimation, OutputExistsError
+    from ..errors import OutputExistsError
+    from ..view.animation import LegAnimation
 
     if args.html and Path(args.html).exists() and not args.force:
         raise OutputExistsError(Path(args.html))  # before the work, not after
