@@ -145,3 +145,7 @@ class OutputExistsError(ExoPinError, FileExistsError):
         super().__init__(
             f"{path} already exists; pass overwrite=True (exo-pin view: --force) to replace it"
         )
+
+
+class ExportError(ExoPinError):
+    """The mechanism cannot be exported, or the export would overwrite a file."""

@@ -17,16 +17,12 @@ import pinocchio as pin
 import pytest
 
 from exo_pin.cli import main
-from exo_pin.export.mjcf import (
-    ExportError,
-    mechanism_to_mjcf,
-    mujoco_addresses,
-    mujoco_null_space,
-    mujoco_projected_torques,
-    write_mjcf,
-)
+from exo_pin.errors import ExportError
+from exo_pin.export.mjcf import mechanism_to_mjcf, write_mjcf
 from exo_pin.mechanism.closure import MotionSolution, dependent_motion, solve_closure
 from exo_pin.mechanism.model import Mechanism
+
+from .mujoco_checks import mujoco_addresses, mujoco_null_space, mujoco_projected_torques
 
 N_SAMPLES = 100
 SPRING_N_PER_M = 2000.0  # the study's k = 2 N/mm

@@ -70,7 +70,9 @@ def test_compression_only_equals_lagrange(leg, lagrange):
 
 def test_mujoco_projected_inverse_dynamics(leg, gait):
     mujoco = pytest.importorskip("mujoco")
-    from exo_pin.export.mjcf import mechanism_to_mjcf, mujoco_projected_torques
+    from exo_pin.export.mjcf import mechanism_to_mjcf
+
+    from .mujoco_checks import mujoco_projected_torques
 
     spring = SpringLaw.from_user(2.0, 0.0, leg.spring_reference_length_m)
     r = run_torque_study(gait, spring, mech=leg, check_stroke=False).result

@@ -28,8 +28,8 @@ def add(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from ..errors import ParameterError
-    from ..export.mjcf import ExportError, write_mjcf
+    from ..errors import ExportError, ParameterError
+    from ..export.mjcf import write_mjcf
     from ..mechanism.leg import load_leg
     from ..mechanism.model import load_mechanism
 

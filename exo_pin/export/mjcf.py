@@ -4,15 +4,15 @@ independent engine).
 :func:`mechanism_to_mjcf` writes the Pinocchio tree as nested MJCF bodies (one per joint, in
 ``model.parents`` order) with the joint placements, axes, inertias, armature and gravity of the
 ``pin.Model``, a site at every named frame and one ``<equality><connect site1 site2/>`` per
-declared loop. The text is produced without importing MuJoCo (a dev dependency only);
-:func:`mujoco_projected_torques` imports it to compute the human-joint torques from
-``mj_inverse``.
+declared loop. The text is produced without importing MuJoCo (a dev dependency only); the
+checks that load it in MuJoCo and compute the human-joint torques from ``mj_inverse`` live next
+to the tests (``tests/mujoco_checks.py``).
 
 Conventions of the exported file:
 
 - Names: MuJoCo joints carry the Pinocchio joint names, bodies the URDF link names, sites the
   frame names and equalities the loop names. ``qpos`` = Pinocchio's ``q`` joint by joint (no
-  ``ref`` offsets, radians); go by name (:func:`mujoco_addresses`), not by position.
+  ``ref`` offsets, radians); go by name, not by position.
 - Loops: ``connect`` between two sites, so the constraint pulls the two frame origins together
   whatever the model's ``qpos0`` (MuJoCo's body/anchor form assumes the loop assembled at
   ``qpos0``, which ``q = 0`` is not). A keyframe ``reference`` holds the assembled
@@ -32,29 +32,30 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
-import pinocchio as pin
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
-from ..errors import ExoPinError
-from ..mechanism.joints import JOINT_TYPES
+from ..errors import ExportError
 from ..mechanism.model import Mechanism
-
-if TYPE_CHECKING:  # pragma: no cover
-    import mujoco
+from .tree import (
+    assembled_reference,
+    children,
+    floored_bodies,
+    joint_kind_axis,
+    mjcf_body_names,
+    num,
+    set_pose,
+    site_frame_ids,
+    vec,
+)
 
 __all__ = [
     "DEFAULT_INERTIA_FLOOR_KGM2",
     "DEFAULT_TIMESTEP_S",
-    "ExportError",
     "mechanism_to_mjcf",
-    "mujoco_addresses",
-    "mujoco_null_space",
-    "mujoco_projected_torques",
     "write_mjcf",
 ]
 
@@ -68,140 +69,7 @@ _MJ_MINVAL = 1e-15
 _VISUAL_RADIUS_M = 0.012
 
 
-class ExportError(ExoPinError):
-    """The mechanism cannot be exported, or the export would overwrite a file."""
-
-
 # --- writing ---------------------------------------------------------------------------------
-
-
-def _num(x: float) -> str:
-    """Shortest text that round-trips ``x`` (``-0`` written as ``0``)."""
-    x = float(x)
-    if x == 0.0:
-        return "0"
-    if math.isfinite(x) and abs(x) < 1e15 and x == int(x):
-        return str(int(x))
-    return repr(x)
-
-
-def _vec(values: ArrayLike) -> str:
-    return " ".join(_num(v) for v in np.asarray(values, dtype=float).reshape(-1))
-
-
-def _quat_wxyz(rotation: NDArray[np.float64]) -> NDArray[np.float64]:
-    """MuJoCo's quaternion order ``w x y z`` from a rotation matrix (``w ≥ 0``)."""
-    c = pin.Quaternion(np.asarray(rotation, dtype=float)).normalized().coeffs()  # x y z w
-    quat = np.array([c[3], c[0], c[1], c[2]])
-    return -quat if quat[0] < 0 else quat
-
-
-def _set_pose(element: ET.Element, placement: pin.SE3) -> None:
-    element.set("pos", _vec(placement.translation))
-    if not np.allclose(placement.rotation, np.eye(3), rtol=0.0, atol=1e-15):
-        element.set("quat", _vec(_quat_wxyz(placement.rotation)))
-
-
-def _joint_kind_axis(model: pin.Model, i: int) -> tuple[str, NDArray[np.float64]]:
-    joint = model.joints[i]
-    kind = joint.shortname()
-    if joint.nq != 1 or joint.nv != 1:
-        raise ExportError(
-            f"joint {model.names[i]!r} has nq = {joint.nq}, nv = {joint.nv}: only one-dof "
-            "revolute and prismatic joints can be exported"
-        )
-    entry = JOINT_TYPES.get(kind)
-    if entry is not None:
-        mj_kind = "hinge" if entry.kind == "revolute" else "slide"
-        if entry.axis_index is not None:
-            return mj_kind, np.eye(3)[entry.axis_index]
-        axis = np.asarray(joint.extract().axis, dtype=float)
-        return mj_kind, axis / np.linalg.norm(axis)
-    raise ExportError(
-        f"joint {model.names[i]!r} is a {kind}: only revolute and prismatic joints "
-        "(aligned or unaligned) can be exported"
-    )
-
-
-def _body_names(model: pin.Model) -> list[str]:
-    """The MuJoCo body name of each joint: its child link's frame, else ``<joint>_body``."""
-    names = ["world"] + [f"{model.names[i]}_body" for i in range(1, model.njoints)]
-    joint_frame = {
-        f.parentJoint: k for k, f in enumerate(model.frames) if f.type == pin.FrameType.JOINT
-    }
-    for f in model.frames:
-        i = f.parentJoint
-        if f.type == pin.FrameType.BODY and i > 0 and f.parentFrame == joint_frame.get(i):
-            names[i] = f.name
-    used: set[str] = set()
-    for i in range(1, model.njoints):
-        if names[i] in used or names[i] == "world":
-            names[i] = f"{model.names[i]}_body"
-        used.add(names[i])
-    return names
-
-
-def _site_frames(mech: Mechanism, body_names: list[str]) -> list[int]:
-    """Frames written as sites: every loop frame, fixed-link bodies and operational frames."""
-    model = mech.model
-    chosen: list[int] = []
-    for lp in mech.loops:
-        for fid in (lp.frame_a_id, lp.frame_b_id):
-            if fid not in chosen:
-                chosen.append(fid)
-    for fid, f in enumerate(model.frames):
-        if fid in chosen or f.type not in (pin.FrameType.BODY, pin.FrameType.OP_FRAME):
-            continue
-        if f.type == pin.FrameType.BODY and f.name in body_names:
-            continue  # the body itself
-        if f.parentJoint == 0 and f.type == pin.FrameType.BODY and f.placement.isIdentity():
-            continue  # the fixed base link is the world body
-        chosen.append(fid)
-    return chosen
-
-
-def _principal_moments(inertia: pin.Inertia) -> NDArray[np.float64]:
-    return np.linalg.eigvalsh(0.5 * (inertia.inertia + inertia.inertia.T))
-
-
-def _floored_bodies(
-    model: pin.Model, body_names: list[str], floor: float
-) -> list[tuple[str, NDArray[np.float64]]]:
-    """The bodies with a principal moment below ``floor``, which MuJoCo raises to it.
-
-    Raises:
-        ExportError: the floor would raise a moment that is not degenerate (not zero within
-            1e-12 of the body's largest moment): the floor must stay below every real moment.
-    """
-    out = []
-    for i in range(1, model.njoints):
-        moments = _principal_moments(model.inertias[i])
-        low = moments < floor
-        if not low.any():
-            continue
-        real = low & (moments > 1e-12 * max(moments.max(), 0.0))
-        if real.any():
-            raise ExportError(
-                f"inertia_floor_kgm2 = {_num(floor)} kg·m² would raise body {body_names[i]!r}'s "
-                f"principal moment {_num(moments[real].max())} kg·m²; use a floor below it"
-            )
-        out.append((body_names[i], moments))
-    return out
-
-
-def _assembled_reference(mech: Mechanism) -> NDArray[np.float64]:
-    """:attr:`Mechanism.q_reference` closed to 1e-12 m (a declaration may round it)."""
-    from ..mechanism.closure import solve_closure
-
-    try:
-        q_act = mech.q_reference[mech.actuated_idx]
-        return solve_closure(mech, q_act, mech.q_reference, check_limits=False).q
-    except ExoPinError:
-        return np.asarray(mech.q_reference, dtype=float)
-
-
-def _children(model: pin.Model, i: int) -> Iterator[int]:
-    return (j for j in range(1, model.njoints) if model.parents[j] == i)
 
 
 def mechanism_to_mjcf(
@@ -255,10 +123,10 @@ def mechanism_to_mjcf(
     elif spring_preload_n != 0.0:
         raise ExportError("spring_preload_n needs spring_stiffness_n_per_m")
 
-    kinds = [("", np.zeros(3))] + [_joint_kind_axis(model, i) for i in range(1, model.njoints)]
-    body_names = _body_names(model)
-    site_frames = _site_frames(mech, body_names)
-    floored = _floored_bodies(model, body_names, inertia_floor_kgm2)
+    kinds = [("", np.zeros(3))] + [joint_kind_axis(model, i) for i in range(1, model.njoints)]
+    body_names = mjcf_body_names(model)
+    site_frames = site_frame_ids(mech, body_names)
+    floored = floored_bodies(model, body_names, inertia_floor_kgm2)
 
     root = ET.Element("mujoco", model=model_name or model.name or "mechanism")
     source = mech.urdf_path.name if mech.urdf_path is not None else "a URDF given as text"
@@ -271,10 +139,10 @@ def mechanism_to_mjcf(
         )
     )
     if floored:
-        listed = "; ".join(f"{n} {_vec(ev)}" for n, ev in floored)
+        listed = "; ".join(f"{n} {vec(ev)}" for n, ev in floored)
         root.append(
             ET.Comment(
-                f" boundinertia raises principal moments below {_num(inertia_floor_kgm2)} kg m^2 "
+                f" boundinertia raises principal moments below {num(inertia_floor_kgm2)} kg m^2 "
                 f"to it. Bodies concerned (exact principal moments): {listed}. "
             )
         )
@@ -284,14 +152,14 @@ def mechanism_to_mjcf(
         angle="radian",
         autolimits="true",
         inertiafromgeom="false",
-        boundinertia=_num(inertia_floor_kgm2),
+        boundinertia=num(inertia_floor_kgm2),
     )
     option = ET.SubElement(
         root,
         "option",
-        timestep=_num(timestep_s),
+        timestep=num(timestep_s),
         integrator="RK4",
-        gravity=_vec(model.gravity.linear),
+        gravity=vec(model.gravity.linear),
     )
     ET.SubElement(option, "flag", contact="disable")
     if visual:
@@ -308,15 +176,15 @@ def mechanism_to_mjcf(
     def add_body(i: int) -> None:
         kind, axis = kinds[i]
         body = ET.SubElement(elements[model.parents[i]], "body", name=body_names[i])
-        _set_pose(body, model.jointPlacements[i])
+        set_pose(body, model.jointPlacements[i])
         inertia = model.inertias[i]
         full = inertia.inertia
         ET.SubElement(
             body,
             "inertial",
-            pos=_vec(inertia.lever),
-            mass=_num(inertia.mass),
-            fullinertia=_vec(
+            pos=vec(inertia.lever),
+            mass=num(inertia.mass),
+            fullinertia=vec(
                 [full[0, 0], full[1, 1], full[2, 2], full[0, 1], full[0, 2], full[1, 2]]
             ),
         )
@@ -328,31 +196,31 @@ def mechanism_to_mjcf(
             name=model.names[i],
             type=kind,
             pos="0 0 0",
-            axis=_vec(axis),
-            armature=_num(model.armature[iv]),
+            axis=vec(axis),
+            armature=num(model.armature[iv]),
             damping="0",
             limited="false",
         )
         if math.isfinite(lo) and math.isfinite(hi) and lo < hi:
-            joint.set("range", f"{_num(lo)} {_num(hi)}")
+            joint.set("range", f"{num(lo)} {num(hi)}")
         if spring_stiffness_n_per_m is not None and model.names[i] == mech.spring_joint:
             assert mech.spring_reference_length_m is not None
             k = spring_stiffness_n_per_m
-            joint.set("stiffness", _num(k))
+            joint.set("stiffness", num(k))
             # qfrc_passive = −k·(L − springref) = F0 + k·(L_ref − L)
-            joint.set("springref", _num(mech.spring_reference_length_m + spring_preload_n / k))
+            joint.set("springref", num(mech.spring_reference_length_m + spring_preload_n / k))
         elements[i] = body
         mj_order.append(i)
-        for j in _children(model, i):
+        for j in children(model, i):
             add_body(j)
 
-    for i in _children(model, 0):
+    for i in children(model, 0):
         add_body(i)
 
     for fid in site_frames:
         frame = model.frames[fid]
         site = ET.SubElement(elements[frame.parentJoint], "site", name=frame.name)
-        _set_pose(site, frame.placement)
+        set_pose(site, frame.placement)
     if visual:
         _add_visuals(mech, elements, site_frames)
     # Sites and geoms go before child bodies (MJCF accepts any order; this reads better).
@@ -367,9 +235,9 @@ def mechanism_to_mjcf(
         ET.SubElement(equality, "connect", name=lp.name, site1=lp.frame_a, site2=lp.frame_b)
 
     keyframe = ET.SubElement(root, "keyframe")
-    q_assembled = _assembled_reference(mech)
+    q_assembled = assembled_reference(mech)
     q_ref = [q_assembled[model.joints[i].idx_q] for i in mj_order]
-    ET.SubElement(keyframe, "key", name="reference", qpos=_vec(q_ref))
+    ET.SubElement(keyframe, "key", name="reference", qpos=vec(q_ref))
 
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="unicode") + "\n"
@@ -381,8 +249,8 @@ def _add_visuals(mech: Mechanism, elements: dict[int, ET.Element], site_frames: 
     for i, element in elements.items():
         if i == 0:
             continue
-        ET.SubElement(element, "geom", type="sphere", size=_num(2 * _VISUAL_RADIUS_M))
-        ends = [model.jointPlacements[j].translation for j in _children(model, i)] + [
+        ET.SubElement(element, "geom", type="sphere", size=num(2 * _VISUAL_RADIUS_M))
+        ends = [model.jointPlacements[j].translation for j in children(model, i)] + [
             model.frames[f].placement.translation
             for f in site_frames
             if model.frames[f].parentJoint == i
@@ -398,8 +266,8 @@ def _add_visuals(mech: Mechanism, elements: dict[int, ET.Element], site_frames: 
                 element,
                 "geom",
                 type="capsule",
-                size=_num(_VISUAL_RADIUS_M),
-                fromto=f"0 0 0 {_vec(p)}",
+                size=num(_VISUAL_RADIUS_M),
+                fromto=f"0 0 0 {vec(p)}",
             )
 
 
@@ -430,124 +298,3 @@ def write_mjcf(
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text)
     return path
-
-
-# --- MuJoCo side (imports mujoco) ----------------------------------------------------------
-
-
-def _as_model(mjcf: str | mujoco.MjModel) -> mujoco.MjModel:
-    import mujoco
-
-    if isinstance(mjcf, mujoco.MjModel):
-        return mjcf
-    return mujoco.MjModel.from_xml_string(mjcf)
-
-
-def mujoco_addresses(
-    mj_model: mujoco.MjModel, mech: Mechanism
-) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """Where each Pinocchio coordinate sits in MuJoCo's ``qpos`` and ``qvel``, by joint name.
-
-    Returns:
-        ``(qpos_adr, dof_adr)``, each shape ``(nq,)``: ``qpos[qpos_adr[k]] = q[k]`` and
-        ``qvel[dof_adr[k]] = v[k]``.
-
-    Raises:
-        ExportError: a joint of the mechanism is missing from the MuJoCo model.
-    """
-    import mujoco
-
-    model = mech.model
-    qadr = np.empty(model.nq, dtype=np.intp)
-    vadr = np.empty(model.nv, dtype=np.intp)
-    for i in range(1, model.njoints):
-        jid = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, model.names[i])
-        if jid < 0:
-            raise ExportError(f"the MuJoCo model has no joint {model.names[i]!r}")
-        qadr[model.joints[i].idx_q] = mj_model.jnt_qposadr[jid]
-        vadr[model.joints[i].idx_v] = mj_model.jnt_dofadr[jid]
-    return qadr, vadr
-
-
-def mujoco_null_space(
-    mj_model: mujoco.MjModel, mj_data: mujoco.MjData, mech: Mechanism
-) -> NDArray[np.float64]:
-    """``G`` (``v = G·v_act``, Pinocchio order) from MuJoCo's site Jacobians at ``mj_data``'s pose.
-
-    ``mj_data`` must hold the position-stage results (after ``mj_kinematics`` + ``mj_comPos``,
-    ``mj_forward`` or ``mj_inverse``). Every loop contributes the 3 rows of
-    ``J_site_a − J_site_b``; the passive block is solved by least squares (for a planar
-    mechanism the out-of-plane row is zero, and the equations are consistent).
-    """
-    import mujoco
-
-    _, vadr = mujoco_addresses(mj_model, mech)
-    rows = []
-    for lp in mech.loops:
-        jac = []
-        for name in (lp.frame_a, lp.frame_b):
-            sid = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, name)
-            if sid < 0:
-                raise ExportError(f"the MuJoCo model has no site {name!r}")
-            jacp = np.zeros((3, mj_model.nv))
-            mujoco.mj_jacSite(mj_model, mj_data, jacp, None, sid)
-            jac.append(jacp[:, vadr])
-        rows.append(jac[0] - jac[1])
-    jac_all = np.vstack(rows)
-    aidx, pidx = mech.actuated_idx, mech.passive_idx
-    G = np.zeros((mech.model.nv, len(aidx)))
-    G[aidx, np.arange(len(aidx))] = 1.0
-    G[pidx] = -np.linalg.lstsq(jac_all[:, pidx], jac_all[:, aidx], rcond=None)[0]
-    return G
-
-
-def mujoco_projected_torques(
-    mjcf: str | mujoco.MjModel,
-    mech: Mechanism,
-    q: ArrayLike,
-    v: ArrayLike,
-    a: ArrayLike,
-    tau_passive: ArrayLike | None = None,
-    *,
-    mj_data: mujoco.MjData | None = None,
-) -> NDArray[np.float64]:
-    """The actuated-joint torques from MuJoCo: ``u = Gᵀ·(qfrc_inverse − τ_passive)``.
-
-    ``mj_inverse`` at ``(q, v, a)`` gives ``qfrc_inverse = M·a + c − qfrc_passive −
-    qfrc_constraint``; the constraint part is MuJoCo's soft-constraint force, which ``Gᵀ``
-    annihilates (``Gᵀ·Jᵀ = 0``), so only the projection is compared with a rigid model. ``G``
-    comes from MuJoCo's own site Jacobians (:func:`mujoco_null_space`), not from Pinocchio.
-    ``mj_inverse`` runs the position and velocity stages itself: no ``mj_forward`` first (which
-    would overwrite ``qacc``).
-
-    Args:
-        mjcf: MJCF text from :func:`mechanism_to_mjcf`, or its compiled ``mujoco.MjModel``
-            (compile once when calling in a loop).
-        mech: the mechanism the file was exported from (joint names, actuated set, loops).
-        q, v, a: an assembled configuration and consistent velocities and accelerations
-            (e.g. from :func:`~exo_pin.mechanism.closure.dependent_motion`), Pinocchio order, shape
-            ``(nv,)``.
-        tau_passive: generalized forces the mechanism applies itself (the CS spring force on
-            its slide), Pinocchio order; leave ``None`` when the spring is in the MJCF
-            (``spring_stiffness_n_per_m``), where ``qfrc_passive`` already holds it.
-        mj_data: a ``mujoco.MjData`` of the model to work in (allocated if omitted).
-
-    Returns:
-        ``u``, shape ``(n_act,)``, in :attr:`Mechanism.actuated` order [N·m or N].
-    """
-    import mujoco
-
-    m = _as_model(mjcf)
-    d = mj_data if mj_data is not None else mujoco.MjData(m)
-    qadr, vadr = mujoco_addresses(m, mech)
-    d.qpos[:] = m.qpos0
-    d.qvel[:] = 0.0
-    d.qacc[:] = 0.0
-    d.qpos[qadr] = np.asarray(q, dtype=float)
-    d.qvel[vadr] = np.asarray(v, dtype=float)
-    d.qacc[vadr] = np.asarray(a, dtype=float)
-    mujoco.mj_inverse(m, d)
-    force = d.qfrc_inverse[vadr].copy()
-    if tau_passive is not None:
-        force -= np.asarray(tau_passive, dtype=float)
-    return mujoco_null_space(m, d, mech).T @ force
