@@ -123,12 +123,12 @@ def test_infeasible_bounds_are_reported(problem):
         rms_closed_form(p)
 
 
-def test_a_gait_no_spring_helps_returns_k0(problem):
+def test_a_gait_where_no_spring_helps_returns_k0(problem):
     # The CS does not load the ankle (its lever is 0), so weighting only the ankle...
     assert np.max(np.abs(problem.lever_m[:, 3])) < 1e-12
     p = dataclasses.replace(problem, weights=np.array([0.0, 0.0, 0.0, 1.0]))
     res = optimise_spring(p, "rms")
-    assert not res.no_spring_helps
+    assert not res.spring_helps
     assert res.k_N_per_m == 0.0 and res.F0_N == 0.0
 
 

@@ -132,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
     u = study.unit
     print()
     print(f"objective: {study.objective} [{u}] over {gait.source} ({n} samples)")
-    if not study.no_spring_helps:
+    if not study.spring_helps:
         print("no spring lowers the objective on this gait: the optimum is k = 0 (no spring)")
     print(
         f"optimum:   k = {study.k_N_per_m / 1000:.4f} N/mm, F0 = {study.F0_N:.2f} N"

@@ -2,48 +2,36 @@
 torques least over a gait cycle.
 
 For fixed geometry the torques are affine in ``(k, F0)``: ``u(t) = u0(t) − (F0 + k·x(t))·c(t)``
-with ``x = L_ref − L`` and ``c = ∂L/∂θ`` (:func:`exo_pin.dynamics.inverse.spring_lever`). Objectives
-over the cycle's uniform samples (joint weights ``w_i``, default 1):
+with ``x = L_ref − L`` and ``c = ∂L/∂θ`` (:func:`exo_pin.dynamics.inverse.spring_lever`). The
+objectives (``rms`` — then a bounded linear least-squares problem —, ``peak``, ``work``) are
+:mod:`.objectives`.
 
-- ``rms``  = sqrt(mean_t Σ_i w_i·u_i²)  — a bounded linear least-squares problem;
-- ``peak`` = max_{t,i} |u_i| (epigraph form: min s, −s ≤ u_i(t) ≤ s);
-- ``work`` = the wearer's positive mechanical work per cycle, Σ_t Σ_i max(0, u_i·θ̇_i)·Δt,
-  with ``max(0, p)`` smoothed as ``½·(p + sqrt(p² + ε²))``, ``ε`` = :data:`WORK_SMOOTHING_W`.
-
-Constraints: ``|F0 + k·x(t)| ≤ F_max`` at every sample, ``0 ≤ k ≤ k_max``,
-``F0_min ≤ F0 ≤ F0_max`` (the parameter file); the CS stroke is a property of the gait and the
-geometry (checked when the motion is closed). A compression-only spring uses
-``F = ½·(f + sqrt(f² + ε_F²))``, ``ε_F`` = :data:`FORCE_SMOOTHING_N`, in the optimisation.
-Problems are solved with IPOPT (``casadi.nlpsol``); :func:`rms_closed_form` solves the ``rms``
-problem exactly (2-variable QP by enumerating its active sets), which the tests compare to IPOPT.
+Constraints: ``|F0 + k·x(t)| ≤ F_max`` at every sample, ``0 ≤ k ≤ k_max``, ``F0_min ≤ F0 ≤ F0_max``
+(the parameter file); the CS stroke is a property of the gait and the geometry (checked when the
+motion is closed). A compression-only spring uses ``F = ½·(f + sqrt(f² + ε_F²))``, ``ε_F`` =
+:data:`~.objectives.FORCE_SMOOTHING_N`, in the optimisation. Problems are solved with IPOPT
+(:mod:`.solver`); :func:`rms_closed_form` solves the ``rms`` problem exactly (2-variable QP by
+enumerating its active sets), which the tests compare to IPOPT.
 """
 
 from __future__ import annotations
 
-import contextlib
-import io
 import itertools
 import math
-import os
-import sys
-import tempfile
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Literal, TypeVar
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
 from ..dynamics.inverse import TorqueResult, spring_lever
-from ..errors import OptimisationError, ParameterError
+from ..errors import ParameterError
 from ..mechanism.model import Mechanism
 from ..mechanism.params import LegParams
+from .objectives import FORCE_SMOOTHING_N, ObjectiveName, get_objective, smooth_pos
+from .solver import active_bounds, solve_nlp
 
 __all__ = [
-    "FORCE_SMOOTHING_N",
-    "OBJECTIVES",
-    "WORK_SMOOTHING_W",
     "DesignBounds",
     "DesignProblem",
     "DesignResult",
@@ -52,14 +40,6 @@ __all__ = [
     "optimise_spring",
     "rms_closed_form",
 ]
-
-T = TypeVar("T")
-Objective = Literal["rms", "peak", "work"]
-OBJECTIVES: tuple[str, ...] = ("rms", "peak", "work")
-WORK_SMOOTHING_W = 1.0
-"""``ε`` of the smoothed ``max(0, p)`` in the ``work`` objective [W]."""
-FORCE_SMOOTHING_N = 1.0
-"""``ε_F`` of the smoothed compression-only law in the optimisation [N]."""
 
 
 @dataclass(frozen=True)
@@ -152,22 +132,16 @@ def design_problem(
 
 
 def objective_value(
-    problem: DesignProblem, objective: Objective, k_N_per_m: float, F0_N: float
+    problem: DesignProblem, objective: ObjectiveName, k_N_per_m: float, F0_N: float
 ) -> float:
     """The exact (unsmoothed) objective for a spring ``(k, F0)``.
 
     ``rms`` [N·m], ``peak`` [N·m], ``work`` [J per cycle].
     """
     u = problem.torques(k_N_per_m, F0_N)
-    if objective == "rms":
-        return float(np.sqrt(np.mean((u**2) @ problem.weights)))
-    if objective == "peak":
-        return float(np.max(np.abs(u) * (problem.weights > 0)))
-    if objective == "work":
-        dt = problem.period_s / problem.time_s.size
-        p = u * problem.dtheta_rad_s * problem.weights
-        return float(np.sum(np.maximum(p, 0.0)) * dt)
-    raise ParameterError(f"objective must be one of {OBJECTIVES}, however it is {objective!r}")
+    return get_objective(objective).exact(
+        u, problem.dtheta_rad_s, problem.weights, problem.period_s
+    )
 
 
 # --- the exact rms optimum --------------------------------------------------------------------
@@ -255,7 +229,7 @@ class DesignResult:
         active_constraints: names of the bounds/constraints active at the optimum.
         d_objective_dk_per_N_per_mm: sensitivity of the objective to ``k`` at the optimum,
             per N/mm (the bound multiplier when ``k`` sits on a bound).
-        no_spring_helps: ``False`` when no spring lowers the objective (then ``k = 0``).
+        spring_helps: whether a spring lowers the objective at all (when not, ``k = F0 = 0``).
     """
 
     objective: str
@@ -266,44 +240,12 @@ class DesignResult:
     iterations: int
     active_constraints: tuple[str, ...]
     d_objective_dk_per_N_per_mm: float
-    no_spring_helps: bool = True
-    extras: dict[str, float] = field(default_factory=dict)
-
-
-def _smooth_pos(p: ca.SX, eps: float) -> ca.SX:
-    return 0.5 * (p + ca.sqrt(p * p + eps * eps))
-
-
-def _symbolic_objective(
-    problem: DesignProblem, objective: str, k: ca.SX, f0: ca.SX, s: ca.SX | None
-) -> tuple[ca.SX, list[ca.SX]]:
-    """The smoothed objective expression and its extra constraints (``≤ 0``)."""
-    x = ca.DM(problem.compression_m)
-    c = ca.DM(problem.lever_m)
-    u0 = ca.DM(problem.u0_Nm)
-    f = f0 + k * x
-    if problem.compression_only:
-        f = _smooth_pos(f, FORCE_SMOOTHING_N)
-    u = u0 - ca.repmat(f, 1, 4) * c
-    w = ca.DM(problem.weights).T
-    n = problem.time_s.size
-    if objective == "rms":
-        return ca.sqrt(ca.sum1(ca.sum2(ca.repmat(w, n, 1) * u * u)) / n), []
-    if objective == "peak":
-        assert s is not None
-        active = [i for i in range(4) if problem.weights[i] > 0]
-        g = [ca.vec(u[:, i]) - s for i in active] + [-ca.vec(u[:, i]) - s for i in active]
-        return s, g
-    if objective == "work":
-        dt = problem.period_s / n
-        p = u * ca.DM(problem.dtheta_rad_s) * ca.repmat(w, n, 1)
-        return ca.sum1(ca.sum2(_smooth_pos(p, WORK_SMOOTHING_W))) * dt, []
-    raise ParameterError(f"objective must be one of {OBJECTIVES}, however it is {objective!r}")
+    spring_helps: bool = True
 
 
 def optimise_spring(
     problem: DesignProblem,
-    objective: Objective = "rms",
+    objective: ObjectiveName = "rms",
     *,
     ipopt_options: dict[str, object] | None = None,
 ) -> DesignResult:
@@ -313,105 +255,69 @@ def optimise_spring(
         ParameterError: unknown objective, or bounds that admit no feasible design.
         OptimisationError: IPOPT failed (carries its status and iteration log).
     """
-    if objective not in OBJECTIVES:
-        raise ParameterError(f"objective must be one of {OBJECTIVES}, however it is {objective!r}")
+    obj_def = get_objective(objective)
     b = problem.bounds
     k_scale = 1000.0  # optimise k in N/mm so both variables are O(1)–O(100)
     k_mm, f0 = ca.SX.sym("k_N_per_mm"), ca.SX.sym("F0_N")
-    s = ca.SX.sym("s") if objective == "peak" else None
-    obj, extra = _symbolic_objective(problem, objective, k_mm * k_scale, f0, s)
+    s = ca.SX.sym("s") if obj_def.needs_epigraph else None
+    f = f0 + k_mm * k_scale * ca.DM(problem.compression_m)
+    if problem.compression_only:
+        f = smooth_pos(f, FORCE_SMOOTHING_N)
+    u = ca.DM(problem.u0_Nm) - ca.repmat(f, 1, 4) * ca.DM(problem.lever_m)
+    obj, extra = obj_def.smooth(u, problem.dtheta_rad_s, problem.weights, problem.period_s, s)
     x = problem.compression_m
     f_lin = f0 + k_mm * k_scale * ca.DM(np.array([x.min(), x.max()]))
-    g_list = [f_lin - b.F_max_N, -f_lin - b.F_max_N, *extra]
     z = ca.vertcat(k_mm, f0, *([s] if s is not None else []))
-    g = ca.vertcat(*g_list)
+    g = ca.vertcat(f_lin - b.F_max_N, -f_lin - b.F_max_N, *(ca.vec(e) for e in extra))
     lbx = [b.k_min_N_per_m / k_scale, b.F0_min_N] + ([0.0] if s is not None else [])
     ubx = [b.k_max_N_per_m / k_scale, b.F0_max_N] + ([ca.inf] if s is not None else [])
     if not lbx[0] <= ubx[0] or not lbx[1] <= ubx[1]:
         raise ParameterError("the design bounds are empty")
     # Feasibility of the force limit for some (k, F0) in the box: checked by the exact LP below.
     _check_feasible(problem)
-    opts = {
-        "ipopt.print_level": 5,
-        "print_time": False,
-        "ipopt.sb": "yes",
-        "ipopt.tol": 1e-10,
-        "ipopt.max_iter": 300,
-    }
-    opts.update(ipopt_options or {})
-    solver = ca.nlpsol("spring_design", "ipopt", {"x": z, "f": obj, "g": g}, opts)
     z0 = [0.5 * (lbx[0] + ubx[0]), float(np.clip(0.0, b.F0_min_N, b.F0_max_N))]
     if s is not None:
         z0.append(float(np.max(np.abs(problem.u0_Nm))))
-    sol, log = _captured_solve(lambda: solver(x0=z0, lbx=lbx, ubx=ubx, lbg=-ca.inf, ubg=0.0))
-    stats = solver.stats()
-    status = str(stats.get("return_status", "unknown"))
-    if not stats.get("success", False):
-        raise OptimisationError(f"IPOPT did not solve the {objective} spring design", status, log)
-    zopt = np.array(sol["x"]).ravel()
+    sol, report = solve_nlp(
+        "spring_design",
+        {"x": z, "f": obj, "g": g},
+        what=f"the {objective} spring design",
+        x0=z0,
+        lbx=lbx,
+        ubx=ubx,
+        lbg=-ca.inf,
+        ubg=0.0,
+        options=ipopt_options,
+    )
+    zopt = sol["x"]
     k_opt, f0_opt = float(zopt[0]) * k_scale, float(zopt[1])
-    lam_x = np.array(sol["lam_x"]).ravel()
-    lam_g = np.array(sol["lam_g"]).ravel()
-    active = []
-    tol_b = 1e-7
-    for i, name in ((0, "k"), (1, "F0")):
-        if lbx[i] == ubx[i]:
-            continue  # a fixed variable, not an active bound
-        if abs(zopt[i] - lbx[i]) < tol_b * (1 + abs(lbx[i])):
-            active.append(f"{name} >= {name}_min")
-        if abs(zopt[i] - ubx[i]) < tol_b * (1 + abs(ubx[i])):
-            active.append(f"{name} <= {name}_max")
-    g_val = np.array(sol["g"]).ravel()
-    if np.any(np.abs(g_val[:4]) < 1e-6 * b.F_max_N):
+    active = active_bounds(
+        [("k", zopt[0], lbx[0], ubx[0]), ("F0", zopt[1], lbx[1], ubx[1])], rel=1e-7
+    )
+    if np.any(np.abs(sol["g"][:4]) < 1e-6 * b.F_max_N):
         active.append("|F| <= F_max")
     # d objective / dk at the optimum (per N/mm): the gradient of the exact objective.
     grad = ca.Function("grad", [z], [ca.gradient(obj, z)])
     dobj_dk = float(np.array(grad(zopt)).ravel()[0])
-    if objective == "peak":
+    if obj_def.needs_epigraph:
         # The epigraph objective's gradient is the multiplier-weighted sensitivity.
-        dobj_dk = float(-lam_x[0])
+        dobj_dk = float(-sol["lam_x"][0])
     value = objective_value(problem, objective, k_opt, f0_opt)
     helps = value < objective_value(problem, objective, 0.0, 0.0) - 1e-9
     if not helps:
         k_opt, f0_opt = 0.0, 0.0
         value = objective_value(problem, objective, 0.0, 0.0)
-    _ = lam_g
     return DesignResult(
         objective=objective,
         k_N_per_m=k_opt,
         F0_N=f0_opt,
         objective_value=value,
-        solver_status=status,
-        iterations=int(stats.get("iter_count", -1)),
+        solver_status=report.status,
+        iterations=report.iterations,
         active_constraints=tuple(active),
         d_objective_dk_per_N_per_mm=dobj_dk,
-        no_spring_helps=helps,
+        spring_helps=helps,
     )
-
-
-def _captured_solve(solve: Callable[[], T]) -> tuple[T, str]:
-    """Run a CasADi solve with IPOPT's output captured (returned as the log).
-
-    CasADi routes IPOPT's printing through Python's ``sys.stdout``; anything printed by C
-    code directly to file descriptor 1 is caught too.
-    """
-    sys.stdout.flush()
-    buffer = io.StringIO()
-    with tempfile.TemporaryFile(mode="w+b") as tmp:
-        saved = os.dup(1)
-        try:
-            os.dup2(tmp.fileno(), 1)
-            try:
-                with contextlib.redirect_stdout(buffer):
-                    result = solve()
-            finally:
-                sys.stdout.flush()
-                os.dup2(saved, 1)
-                os.close(saved)
-        finally:
-            tmp.seek(0)
-            log = buffer.getvalue() + tmp.read().decode(errors="replace")
-    return result, log
 
 
 def _check_feasible(problem: DesignProblem) -> None:

@@ -25,16 +25,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..dynamics.inverse import TorqueResult
-from ..errors import OptimisationError, ParameterError
+from ..errors import ParameterError
 from ..mechanism.model import Mechanism
 from ..symbolic.mirror import build_symbolic
-from .fixed_geometry import (
-    FORCE_SMOOTHING_N,
-    WORK_SMOOTHING_W,
-    DesignBounds,
-    Objective,
-    _smooth_pos,
-)
+from .fixed_geometry import DesignBounds
+from .objectives import FORCE_SMOOTHING_N, ObjectiveName, get_objective, smooth_pos
+from .solver import active_bounds, solve_opti
 
 __all__ = ["GeometryDesignResult", "optimise_spring_and_pin"]
 
@@ -64,21 +60,6 @@ class GeometryDesignResult:
     active_constraints: tuple[str, ...]
     torques_Nm: NDArray[np.float64]
     spring_length_m: NDArray[np.float64]
-
-
-def _exact_objective(
-    objective: str,
-    u: NDArray[np.float64],
-    dtheta: NDArray[np.float64],
-    w: NDArray[np.float64],
-    period_s: float,
-) -> float:
-    """The unsmoothed objective of torques ``u`` ``(N, 4)`` (as :func:`design.objective_value`)."""
-    if objective == "rms":
-        return float(np.sqrt(np.mean((u**2) @ w)))
-    if objective == "peak":
-        return float(np.max(np.abs(u) * (w > 0)))
-    return float(np.sum(np.maximum(u * dtheta * w, 0.0)) * period_s / u.shape[0])
 
 
 def _sample_function(mech: Mechanism, compression_only: bool) -> ca.Function:
@@ -119,7 +100,7 @@ def _sample_function(mech: Mechanism, compression_only: bool) -> ca.Function:
     length = q[s_idx]
     force = f0 + k * (lref - length)
     if compression_only:
-        force = _smooth_pos(force, FORCE_SMOOTHING_N)
+        force = smooth_pos(force, FORCE_SMOOTHING_N)
     tau = sym.rnea(q, v, a)
     tau[s_idx] = tau[s_idx] - force
     su = ca.SX.zeros(nv, 1)
@@ -140,7 +121,7 @@ def optimise_spring_and_pin(
     result: TorqueResult,
     period_s: float,
     *,
-    objective: Objective = "rms",
+    objective: ObjectiveName = "rms",
     bounds: DesignBounds | None = None,
     a5_bounds_m: tuple[float, float] | None = None,
     weights: NDArray[np.float64] | None = None,
@@ -152,8 +133,7 @@ def optimise_spring_and_pin(
         ParameterError: an unknown objective or empty bounds.
         OptimisationError: IPOPT failed (status and iteration log attached).
     """
-    if objective not in ("rms", "peak", "work"):
-        raise ParameterError(f"objective must be rms, peak or work, however it is {objective!r}")
+    obj_def = get_objective(objective)
     p = mech.params
     assert p is not None
     b = bounds or DesignBounds.from_params(p)
@@ -202,20 +182,13 @@ def optimise_spring_and_pin(
     opti.subject_to(opti.bounded(b.k_min_N_per_m / 1000.0, k_mm, b.k_max_N_per_m / 1000.0))
     opti.subject_to(opti.bounded(b.F0_min_N, f0, b.F0_max_N))
     opti.subject_to(opti.bounded(lo5 * 1000.0, a5_mm, hi5 * 1000.0))
-    wU = ca.repmat(ca.DM(w), 1, n) * U * U
-    if objective == "rms":
-        obj = ca.sqrt(ca.sum1(ca.sum2(wU)) / n)
-    elif objective == "peak":
+    s = None
+    if obj_def.needs_epigraph:
         s = opti.variable()
-        active = [i for i in range(4) if w[i] > 0]
-        for i in active:
-            opti.subject_to(opti.bounded(-s, U[i, :].T, s))
-        obj = s
         opti.set_initial(s, float(np.max(np.abs(result.tau_Nm))))
-    else:
-        dt = period_s / n
-        pw = U * ca.DM(tr.v_act.T) * ca.repmat(ca.DM(w), 1, n)
-        obj = ca.sum1(ca.sum2(_smooth_pos(pw, WORK_SMOOTHING_W))) * dt
+    obj, extra = obj_def.smooth(U.T, tr.v_act, w, period_s, s)
+    for e in extra:
+        opti.subject_to(e <= 0)
     opti.minimize(obj)
 
     # Start from the Pinocchio solution at the current a5 and spring.
@@ -234,10 +207,7 @@ def optimise_spring_and_pin(
     )
     opti.set_initial(LAM, lam0.T)
     opti.set_initial(qp0, mech.q_reference[pidx])
-    opts = {
-        "ipopt.print_level": 5,
-        "print_time": False,
-        "ipopt.sb": "yes",
+    problem_options = {
         "ipopt.tol": 1e-9,
         "ipopt.max_iter": 500,
         # Exact Hessians of the mapped mirror are costly (~1.3 s per iteration for 100
@@ -246,34 +216,26 @@ def optimise_spring_and_pin(
         "ipopt.bound_relax_factor": 0.0,
         "expand": True,
     }
-    opts.update(ipopt_options or {})
-    opti.solver("ipopt", opts)
-    from .fixed_geometry import _captured_solve
-
-    sol, log = _captured_solve(opti.solve_limited)
-    stats = opti.stats()
-    status = str(stats.get("return_status", "unknown"))
-    if not stats.get("success", False):
-        raise OptimisationError("IPOPT did not solve the spring + pin design", status, log)
+    sol, report = solve_opti(
+        opti,
+        what="the spring + pin design",
+        options=ipopt_options,
+        problem_options=problem_options,
+    )
     k_opt = float(sol.value(k_mm)) * 1000.0
     f0_opt = float(sol.value(f0))
     a5_opt = float(np.clip(sol.value(a5_mm) / 1000.0, lo5, hi5))
     U_opt = np.array(sol.value(U)).T
     L_opt = np.array(sol.value(length)).ravel()
     F_opt = np.array(sol.value(force)).ravel()
-    active = []
-    rel = 1e-6
-    for name, val, lo_, hi_ in (
-        ("k", k_opt / 1000, b.k_min_N_per_m / 1000, b.k_max_N_per_m / 1000),
-        ("F0", f0_opt, b.F0_min_N, b.F0_max_N),
-        ("a5", a5_opt * 1000, lo5 * 1000, hi5 * 1000),
-    ):
-        if lo_ == hi_:
-            continue  # fixed, not an active bound
-        if abs(val - lo_) <= rel * (1 + abs(lo_)):
-            active.append(f"{name} >= {name}_min")
-        if abs(val - hi_) <= rel * (1 + abs(hi_)):
-            active.append(f"{name} <= {name}_max")
+    active = active_bounds(
+        [
+            ("k", k_opt / 1000, b.k_min_N_per_m / 1000, b.k_max_N_per_m / 1000),
+            ("F0", f0_opt, b.F0_min_N, b.F0_max_N),
+            ("a5", a5_opt * 1000, lo5 * 1000, hi5 * 1000),
+        ],
+        rel=1e-6,
+    )
     if np.any(L_opt >= hi_s - 1e-7) or np.any(L_opt <= lo_s + 1e-7):
         active.append("CS stroke")
     if np.any(np.abs(F_opt) >= b.F_max_N - 1e-6):
@@ -283,9 +245,9 @@ def optimise_spring_and_pin(
         F0_N=f0_opt,
         a5_m=a5_opt,
         reference_length_m=float(sol.value(lref)),
-        objective_value=_exact_objective(objective, U_opt, tr.v_act, w, period_s),
-        solver_status=status,
-        iterations=int(stats.get("iter_count", -1)),
+        objective_value=obj_def.exact(U_opt, tr.v_act, w, period_s),
+        solver_status=report.status,
+        iterations=report.iterations,
         active_constraints=tuple(active),
         torques_Nm=U_opt,
         spring_length_m=L_opt,

@@ -24,11 +24,11 @@ from ..study.torques import DEFAULT_SAMPLES, GaitInput, run_torque_study
 from .fixed_geometry import (
     DesignBounds,
     DesignProblem,
-    Objective,
     design_problem,
     objective_value,
     optimise_spring,
 )
+from .objectives import ObjectiveName, get_objective
 from .pin_position import optimise_spring_and_pin
 
 __all__ = ["VARIABLES", "SpringDesignStudy", "objective_curve", "parse_vary", "run_spring_design"]
@@ -66,7 +66,7 @@ class SpringDesignStudy:
     active_constraints: tuple[str, ...]
     solver_status: str
     iterations: int
-    no_spring_helps: bool
+    spring_helps: bool
     mirror_objective_value: float | None
     problem: DesignProblem
     unit: str
@@ -94,7 +94,7 @@ class SpringDesignStudy:
             "active_constraints": list(self.active_constraints),
             "solver_status": self.solver_status,
             "iterations": self.iterations,
-            "a_spring_helps": self.no_spring_helps,
+            "a_spring_helps": self.spring_helps,
             "study_values_note": "objective_at_k2 and objective_at_k5_7995 use F0 = 0 and the "
             "nominal a5, as in the study",
         }
@@ -104,13 +104,10 @@ class SpringDesignStudy:
         return out
 
 
-_UNITS = {"rms": "N·m", "peak": "N·m", "work": "J per cycle"}
-
-
 def run_spring_design(
     gait: GaitInput,
     *,
-    objective: Objective = "rms",
+    objective: ObjectiveName = "rms",
     vary: tuple[str, ...] = ("k", "F0"),
     compression_only: bool = False,
     n_samples: int = DEFAULT_SAMPLES,
@@ -189,7 +186,7 @@ def run_spring_design(
         value, sens, helps = (
             res.objective_value,
             res.d_objective_dk_per_N_per_mm,
-            res.no_spring_helps,
+            res.spring_helps,
         )
         curve_problem = problem
     u_opt = curve_problem.torques(k_opt, f0_opt)
@@ -214,14 +211,14 @@ def run_spring_design(
         active_constraints=tuple(active),
         solver_status=status,
         iterations=iters,
-        no_spring_helps=helps,
+        spring_helps=helps,
         mirror_objective_value=mirror_value,
         problem=curve_problem,
-        unit=_UNITS[objective],
+        unit=get_objective(objective).unit,
     )
 
 
-def _dk(problem: DesignProblem, objective: Objective, k: float, f0: float) -> float:
+def _dk(problem: DesignProblem, objective: ObjectiveName, k: float, f0: float) -> float:
     """Central difference of the exact objective in ``k`` [per N/mm] (one-sided at k = 0)."""
     h = 1.0  # N/m
     lo = max(k - h, 0.0)
