@@ -32,6 +32,7 @@ from numpy.typing import ArrayLike
 from ..errors import ParameterError
 from .cycle import GaitCycle
 from .measured import gait_error
+from .series import evaluate_series, fit_series
 from .trial import JOINT_NAMES, GaitTrial
 
 __all__ = [
@@ -51,47 +52,6 @@ DEFAULT_R2_MIN = 0.95
 #: The ``format`` tag of the JSON export.
 FIT_FORMAT = "exo-pin gait fourier fit v1"
 _OMEGA_SPAN = 0.2  # w is searched in [(1 − span)·w0, (1 + span)·w0]
-
-
-def _design(t_s: np.ndarray, omega_rad_s: float, order: int) -> np.ndarray:
-    """(N, 2n + 1) columns ``1, sin(wt), cos(wt), …, sin(nwt), cos(nwt)``."""
-    cols = [np.ones_like(t_s)]
-    for i in range(1, order + 1):
-        cols.append(np.sin(i * omega_rad_s * t_s))
-        cols.append(np.cos(i * omega_rad_s * t_s))
-    return np.column_stack(cols)
-
-
-def fit_series(
-    t_s: np.ndarray, values: np.ndarray, omega_rad_s: float, order: int
-) -> tuple[float, np.ndarray, np.ndarray]:
-    """Least-squares Fourier series of one signal for a fixed frequency.
-
-    Args:
-        t_s: (N,) sample times [s], N ≥ 2·order + 1.
-        values: (N,) samples.
-        omega_rad_s: the fundamental ``w`` [rad/s].
-        order: ``n`` ≥ 0.
-
-    Returns:
-        ``a0``, ``a`` (n,) sine and ``b`` (n,) cosine coefficients, in the units of ``values``.
-    """
-    coef, *_ = np.linalg.lstsq(_design(t_s, omega_rad_s, order), values, rcond=None)
-    return float(coef[0]), coef[1::2].copy(), coef[2::2].copy()
-
-
-def _series(
-    t_s: np.ndarray, omega: float, a0: float, a: np.ndarray, b: np.ndarray, derivative: int
-) -> np.ndarray:
-    i = np.arange(1, a.size + 1)
-    phase = np.outer(t_s, i * omega)
-    s, c = np.sin(phase), np.cos(phase)
-    if derivative == 0:
-        return a0 + s @ a + c @ b
-    k = i * omega
-    if derivative == 1:
-        return c @ (k * a) - s @ (k * b)
-    return -(s @ (k**2 * a) + c @ (k**2 * b))
 
 
 @dataclass(frozen=True)
@@ -160,7 +120,7 @@ class GaitFit:
         out = []
         for derivative in (0, 1, 2):
             cols = [
-                _series(
+                evaluate_series(
                     t, self.omega_rad_s, self.a0_rad[j], self.a_rad[j], self.b_rad[j], derivative
                 )
                 for j in range(4)
@@ -284,7 +244,7 @@ def _choose_order(
 ) -> int:
     for n in range(1, cap + 1):
         a0, a, b = fit_series(t, y, omega, n)
-        rmse, _, r2 = _quality(y, _series(t, omega, a0, a, b, 0))
+        rmse, _, r2 = _quality(y, evaluate_series(t, omega, a0, a, b, 0))
         if rmse < target_deg and (r2_min <= 0.0 or r2 >= r2_min):
             return n
     return cap
@@ -294,7 +254,7 @@ def _total_sse(t: np.ndarray, y: np.ndarray, omega: float, orders: tuple[int, ..
     total = 0.0
     for j, n in enumerate(orders):
         a0, a, b = fit_series(t, y[:, j], omega, n)
-        total += float(np.sum((_series(t, omega, a0, a, b, 0) - y[:, j]) ** 2))
+        total += float(np.sum((evaluate_series(t, omega, a0, a, b, 0) - y[:, j]) ** 2))
     return total
 
 
@@ -393,7 +353,7 @@ def fit_gait(
     quality = np.zeros((4, 3))
     for j, n in enumerate(orders):
         a0[j], a[j, :n], b[j, :n] = fit_series(t, y[:, j], omega, n)
-        quality[j] = _quality(y[:, j], _series(t, omega, a0[j], a[j, :n], b[j, :n], 0))
+        quality[j] = _quality(y[:, j], evaluate_series(t, omega, a0[j], a[j, :n], b[j, :n], 0))
     return GaitFit(
         period_s=2.0 * math.pi / omega,
         a0_rad=a0,
