@@ -45,7 +45,7 @@ view: setup
 	$(VENV)/bin/exo-pin view
 
 urdf: setup
-	$(VENV)/bin/exo-pin urdf
+	$(VENV)/bin/exo-pin urdf --out urdf --force
 
 clean:
 	rm -rf results .pytest_cache

@@ -1,8 +1,10 @@
 """The exception tree of exo-pin.
 
-Every error a user can meet derives from :class:`ExoPinError`. Messages are built in the
-constructors of the children that carry data, and always name the offending value, where it
-came from (file, element, column, time) and what was expected.
+Every error a user can meet derives from :class:`ExoPinError`, and every exception class of
+the package lives here. Messages are built in the constructors of the children that carry data,
+and always name the offending value, where it came from (file, element, column, time) and what
+was expected. Each error also carries a ``hint``: what to try next, in words (the class's, or
+one given to the constructor); ``exo-pin`` prints it under the message.
 """
 
 from __future__ import annotations
@@ -12,11 +14,26 @@ from pathlib import Path
 
 
 class ExoPinError(Exception):
-    """Root of every error raised by exo-pin."""
+    """Root of every error raised by exo-pin.
+
+    Args:
+        *args: the message (as for :class:`Exception`).
+        hint: what to try next, overriding the class's :attr:`hint`.
+    """
+
+    hint: str = ""
+    """What to try next, in words ("" when the message says it all)."""
+
+    def __init__(self, *args: object, hint: str | None = None) -> None:
+        super().__init__(*args)
+        if hint is not None:
+            self.hint = hint
 
 
 class ParameterError(ExoPinError, ValueError):
     """A parameter is missing, non-numeric or outside its allowed range."""
+
+    hint = "the message names the parameter and its allowed range"
 
 
 class ModelFileError(ExoPinError):
@@ -27,6 +44,8 @@ class ModelFileError(ExoPinError):
         element: the element, key or name inside the file that is wrong.
         problem: what is wrong and what was expected.
     """
+
+    hint = "fix the named element of the file, or regenerate the leg's files from its parameters"
 
     def __init__(self, path: object, element: str, problem: str) -> None:
         self.path = str(path)
@@ -45,6 +64,10 @@ class ClosureError(ExoPinError):
     """
 
     what = "the loops cannot close"
+    hint = (
+        "the rear link cannot reach the knee for these angles: check the gait's angle "
+        "conventions (exo-pin gait FILE shows the mapping) or the leg's lengths"
+    )
 
     def __init__(self, angles_deg: dict[str, float], condition: str, when: str = "") -> None:
         self.angles_deg = dict(angles_deg)
@@ -59,10 +82,17 @@ class StrokeError(ClosureError):
     """The spring strut (CS) would have to leave its stroke ``[l7, l6 + l7]``."""
 
     what = "the CS cannot follow"
+    hint = (
+        "the gait stretches or compresses the CS beyond its stroke: move the CS pin (a5_mm in "
+        "a copy of the parameter file), or compute without the stroke check to see where it "
+        "happens"
+    )
 
 
 class GaitFileError(ExoPinError):
     """A gait file cannot be read or holds values that cannot be right."""
+
+    hint = "exo-pin gait FILE shows how the file is read (columns, units, cycle)"
 
 
 class OptimisationError(ExoPinError):
@@ -73,6 +103,8 @@ class OptimisationError(ExoPinError):
         status: the solver's return status.
         log: the solver's iteration log (may be empty).
     """
+
+    hint = "widen the design bounds or try another objective; the solver log is attached"
 
     def __init__(self, message: str, status: str = "", log: str = "") -> None:
         self.status = status
@@ -90,6 +122,8 @@ class UnsupportedJointError(ExoPinError, ValueError):
         joint_type: its Pinocchio short name, e.g. ``JointModelFreeFlyer``.
         supported: the Pinocchio short names that are supported.
     """
+
+    hint = "model the joint as 1-dof revolute (bounded) or prismatic joints"
 
     def __init__(
         self, joint_name: str, joint_id: int, joint_type: str, supported: Sequence[str]
@@ -114,6 +148,8 @@ class UnknownFrameError(ExoPinError, ValueError):
         known: the names that do exist.
     """
 
+    hint = "use one of the names listed"
+
     def __init__(self, kind: str, key: object, known: Sequence[str]) -> None:
         self.kind = kind
         self.key = key
@@ -131,6 +167,8 @@ class UnsupportedConstraintError(ExoPinError, ValueError):
         problem: what is wrong and what is expected.
     """
 
+    hint = "declare loops as 3D point coincidences (CONTACT_3D, LOCAL_WORLD_ALIGNED)"
+
     def __init__(self, index: int, problem: str) -> None:
         self.index = index
         self.problem = problem
@@ -138,14 +176,27 @@ class UnsupportedConstraintError(ExoPinError, ValueError):
 
 
 class OutputExistsError(ExoPinError, FileExistsError):
-    """A file the user named already exists and overwriting was not asked for."""
+    """A file the user named already exists and overwriting was not asked for.
 
-    def __init__(self, path: Path) -> None:
+    Args:
+        path: the file.
+        how: how to ask for overwriting, in the message.
+    """
+
+    hint = ""  # the message says how to overwrite
+
+    def __init__(self, path: Path, how: str = "overwrite=True") -> None:
         self.path = path
-        super().__init__(
-            f"{path} already exists; pass overwrite=True (exo-pin view: --force) to replace it"
-        )
+        super().__init__(f"{path} already exists; pass {how} to replace it")
 
 
 class ExportError(ExoPinError):
     """The mechanism cannot be exported, or the export would overwrite a file."""
+
+    hint = "export another mechanism file, or write to another file name"
+
+
+class ViewerError(ExoPinError, RuntimeError):
+    """The meshcat server could not be started or stopped answering."""
+
+    hint = "write the animation as a static HTML page instead"

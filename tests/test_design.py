@@ -169,14 +169,15 @@ def test_cli_writes_the_record(tmp_path, capsys):
         "k_N_per_mm",
         "F0_N",
         "objective_value",
-        "objective_at_k2",
-        "objective_at_k5_7995",
+        "objective_at_nominal_k",
+        "objective_at_study_k",
         "objective_no_spring",
         "active_constraints",
         "solver_status",
     ):
         assert key in doc
-    assert doc["objective_value"] <= min(doc["objective_at_k2"], doc["objective_at_k5_7995"])
+    assert doc["objective_value"] <= min(doc["objective_at_nominal_k"], doc["objective_at_study_k"])
+    assert (doc["nominal_k_N_per_mm"], doc["study_k_N_per_mm"]) == (2.0, 5.7995)
     assert (tmp_path / "optimise.png").stat().st_size > 10_000
     out = capsys.readouterr().out
     assert "at the study's k = 2 N/mm" in out and f"wrote {tmp_path / 'optimise.json'}" in out

@@ -225,9 +225,7 @@ def test_write_html_refuses_to_overwrite(demo: LegAnimation, tmp_path: Path) -> 
     target.write_text("keep me")
     with pytest.raises(OutputExistsError) as err:
         demo.write_html(target)
-    assert str(err.value) == (
-        f"{target} already exists; pass overwrite=True (exo-pin view: --force) to replace it"
-    )
+    assert str(err.value) == f"{target} already exists; pass overwrite=True to replace it"
     assert target.read_text() == "keep me"
 
 
@@ -239,9 +237,8 @@ def test_cli_view_html(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     first = target.stat().st_size
     assert main(["view", "--html", str(target), "--samples", "12"]) == 2
     err = capsys.readouterr().err
-    assert err.strip() == (
-        f"exo-pin view: error: {target} already exists; pass overwrite=True "
-        "(exo-pin view: --force) to replace it"
+    assert (
+        err.strip() == f"exo-pin view: error: {target} already exists; pass --force to replace it"
     )
     assert target.stat().st_size == first
     assert main(["view", "--html", str(target), "--samples", "16", "--force"]) == 0

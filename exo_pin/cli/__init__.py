@@ -11,20 +11,12 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from ..errors import ExoPinError
+from ..errors import ExoPinError, StrokeError
 from . import export, gait, optimise, torques, urdf, view, workspace
 
 __all__ = ["build_parser", "main"]
 
 _COMMANDS = (urdf, workspace, gait, torques, optimise, export, view)
-
-HINTS = {
-    "StrokeError": "the gait stretches or compresses the CS beyond its stroke: move the CS pin "
-    "(a5_mm in a copy of urdf/exo_leg.toml, passed with --params), or pass --no-stroke-check "
-    "to compute anyway and see where it happens",
-    "ClosureError": "the rear link cannot reach the knee for these angles: check the gait's "
-    "angle conventions (exo-pin gait FILE shows the mapping) or the leg's lengths",
-}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -51,7 +43,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if log:
             tail = "\n".join(log.strip().splitlines()[-15:])
             print(f"  solver log (last lines):\n{tail}", file=sys.stderr)
-        hint = HINTS.get(type(exc).__name__)
-        if hint and args.command in ("torques", "optimise", "view"):
-            print(f"  hint: {hint}", file=sys.stderr)
+        if exc.hint:
+            print(f"  hint: {exc.hint}", file=sys.stderr)
+        if isinstance(exc, StrokeError) and hasattr(args, "no_stroke_check"):
+            print("  (exo-pin: --no-stroke-check computes anyway)", file=sys.stderr)
         return 2

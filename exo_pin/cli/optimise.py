@@ -123,8 +123,14 @@ def run(args: argparse.Namespace) -> int:
         k_opt_N_per_mm=study.k_N_per_m / 1000,
         value_opt=study.objective_value,
         study_points={
-            "study k = 2 N/mm (F0 = 0)": (2.0, study.objective_at_k2),
-            "study optimum k = 5.7995 N/mm (F0 = 0)": (5.7995, study.objective_at_k5_7995),
+            f"study k = {study.nominal_k_N_per_mm:g} N/mm (F0 = 0)": (
+                study.nominal_k_N_per_mm,
+                study.objective_at_nominal_k,
+            ),
+            f"study optimum k = {study.study_k_N_per_mm:g} N/mm (F0 = 0)": (
+                study.study_k_N_per_mm,
+                study.objective_at_study_k,
+            ),
         },
         F0_N=study.F0_N,
         path=out / "optimise.png",
@@ -144,14 +150,14 @@ def run(args: argparse.Namespace) -> int:
         + ("" if "F0" in vary else " (F0 fixed)")
     )
     print(f"  objective at the optimum     {study.objective_value:10.4f} {u}")
-    print(
-        f"  at the study's k = 2 N/mm    {study.objective_at_k2:10.4f} {u} "
-        f"({record['improvement_over_k2_pct']:+.2f}% better at the optimum)"
-    )
-    print(
-        f"  at the study's k = 5.7995    {study.objective_at_k5_7995:10.4f} {u} "
-        f"({record['improvement_over_k5_7995_pct']:+.2f}% better at the optimum)"
-    )
+    for label, value, key in (
+        (f"k = {study.nominal_k_N_per_mm:g} N/mm", study.objective_at_nominal_k, "nominal_k"),
+        (f"k = {study.study_k_N_per_mm:g}", study.objective_at_study_k, "study_k"),
+    ):
+        print(
+            f"  at the study's {label:<14}{value:10.4f} {u} "
+            f"({record[f'improvement_over_{key}_pct']:+.2f}% better at the optimum)"
+        )
     print(f"  with no spring               {study.objective_no_spring:10.4f} {u}")
     if study.mirror_objective_value is not None:
         print(

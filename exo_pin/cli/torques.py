@@ -103,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
         "fourier_rmse_deg": [float(v) for v in gait.fit.rmse_deg],
     }
     summary["parameters"] = {
-        "params_file": str(mech.loops_path or ""),
+        "params_file": str(mech.params_path or ""),
         **{k_: getattr(params, k_) for k_ in params.names()},
     }
     summary["conventions"] = (

@@ -1,4 +1,4 @@
-"""``exo-pin urdf``: regenerate the leg's URDF and loop declaration from its parameters."""
+"""``exo-pin urdf``: export the leg's URDF and loop declaration, generated from its parameters."""
 
 from __future__ import annotations
 
@@ -6,9 +6,12 @@ import argparse
 
 
 def add(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("urdf", help="regenerate the URDF and loop declaration from parameters")
+    p = sub.add_parser(
+        "urdf", help="write the URDF and loop declaration generated from the parameters"
+    )
     p.add_argument("--params", default=None, help="parameter TOML (default: urdf/exo_leg.toml)")
-    p.add_argument("--out-dir", default=None, help="where to write (default: beside --params)")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder to write the two files to")
+    p.add_argument("--force", action="store_true", help="replace existing files")
     p.set_defaults(func=run)
 
 
@@ -19,8 +22,6 @@ def run(args: argparse.Namespace) -> int:
     from ..mechanism.urdfgen import write_leg_files
 
     params_path = Path(args.params) if args.params else DEFAULT_PARAMS_PATH
-    out_dir = Path(args.out_dir) if args.out_dir else params_path.parent
-    written = write_leg_files(params_path, out_dir)
-    for path in written:
+    for path in write_leg_files(args.out, params_path, overwrite=args.force):
         print(f"wrote {path}")
     return 0

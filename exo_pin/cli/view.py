@@ -82,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     from ..view.animation import LegAnimation
 
     if args.html and Path(args.html).exists() and not args.force:
-        raise OutputExistsError(Path(args.html))  # before the work, not after
+        raise OutputExistsError(Path(args.html), how="--force")  # before the work, not after
     mech, q, times_s, force, label = view_trajectory(args)
     t = np.asarray(times_s, dtype=float)
     step = float(np.median(np.diff(t))) if t.size > 1 else 0.0

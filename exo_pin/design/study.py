@@ -34,7 +34,6 @@ from .pin_position import optimise_spring_and_pin
 __all__ = ["VARIABLES", "SpringDesignStudy", "objective_curve", "parse_vary", "run_spring_design"]
 
 VARIABLES = ("k", "F0", "a5")
-STUDY_K_N_PER_MM = (2.0, 5.7995)
 
 
 def parse_vary(text: str) -> tuple[str, ...]:
@@ -58,8 +57,10 @@ class SpringDesignStudy:
     F0_N: float
     a5_m: float
     objective_value: float
-    objective_at_k2: float
-    objective_at_k5_7995: float
+    nominal_k_N_per_mm: float
+    objective_at_nominal_k: float
+    study_k_N_per_mm: float
+    objective_at_study_k: float
     objective_no_spring: float
     per_joint_change_pct: dict[str, float | None]
     d_objective_dk_per_N_per_mm: float
@@ -80,23 +81,26 @@ class SpringDesignStudy:
             "k_N_per_mm": self.k_N_per_m / 1000.0,
             "F0_N": self.F0_N,
             "objective_value": self.objective_value,
-            "objective_at_k2": self.objective_at_k2,
-            "objective_at_k5_7995": self.objective_at_k5_7995,
+            "nominal_k_N_per_mm": self.nominal_k_N_per_mm,
+            "objective_at_nominal_k": self.objective_at_nominal_k,
+            "study_k_N_per_mm": self.study_k_N_per_mm,
+            "objective_at_study_k": self.objective_at_study_k,
             "objective_no_spring": self.objective_no_spring,
-            "improvement_over_k2_pct": 100
-            * (self.objective_at_k2 - self.objective_value)
-            / self.objective_at_k2,
-            "improvement_over_k5_7995_pct": 100
-            * (self.objective_at_k5_7995 - self.objective_value)
-            / self.objective_at_k5_7995,
+            "improvement_over_nominal_k_pct": 100
+            * (self.objective_at_nominal_k - self.objective_value)
+            / self.objective_at_nominal_k,
+            "improvement_over_study_k_pct": 100
+            * (self.objective_at_study_k - self.objective_value)
+            / self.objective_at_study_k,
             "per_joint_rms_change_vs_no_spring_pct": self.per_joint_change_pct,
             "d_objective_dk_per_N_per_mm": self.d_objective_dk_per_N_per_mm,
             "active_constraints": list(self.active_constraints),
             "solver_status": self.solver_status,
             "iterations": self.iterations,
             "a_spring_helps": self.spring_helps,
-            "study_values_note": "objective_at_k2 and objective_at_k5_7995 use F0 = 0 and the "
-            "nominal a5, as in the study",
+            "study_values_note": "objective_at_nominal_k (k_N_per_mm of the parameter file) and "
+            "objective_at_study_k (k_study_opt_N_per_mm) use F0 = 0 and the nominal a5, as in "
+            "the study",
         }
         if "a5" in self.vary:
             out["a5_mm"] = self.a5_m * 1000.0
@@ -144,7 +148,9 @@ def run_spring_design(
         gait, spring, n_samples=n_samples, mech=mech, check_stroke=check_stroke
     )
     problem = design_problem(mech, study.result, gait.fit.period_s, weights=weights, bounds=b)
-    at = {k: objective_value(problem, objective, k * 1000.0, 0.0) for k in STUDY_K_N_PER_MM}
+    k_nominal, k_study = p.k_N_per_mm, p.k_study_opt_N_per_mm
+    at_nominal = objective_value(problem, objective, k_nominal * 1000.0, 0.0)
+    at_study = objective_value(problem, objective, k_study * 1000.0, 0.0)
     none = objective_value(problem, objective, 0.0, 0.0)
 
     mirror_value = None
@@ -203,8 +209,10 @@ def run_spring_design(
         F0_N=f0_opt,
         a5_m=a5_opt,
         objective_value=value,
-        objective_at_k2=at[2.0],
-        objective_at_k5_7995=at[5.7995],
+        nominal_k_N_per_mm=k_nominal,
+        objective_at_nominal_k=at_nominal,
+        study_k_N_per_mm=k_study,
+        objective_at_study_k=at_study,
         objective_no_spring=none,
         per_joint_change_pct=change,
         d_objective_dk_per_N_per_mm=sens,

@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .model import Mechanism, load_mechanism
 from .params import DEFAULT_PARAMS_PATH, LegParams, load_params
+from .urdfgen import leg_loops_json, leg_urdf
 
 __all__ = [
     "DEFAULT_LOOPS_PATH",
@@ -31,6 +32,7 @@ __all__ = [
 
 URDF_DIR = DEFAULT_PARAMS_PATH.parent
 DEFAULT_URDF_PATH = URDF_DIR / "exo_leg.urdf"
+"""The committed export of the default leg (kept byte-identical to the generator by a test)."""
 DEFAULT_LOOPS_PATH = URDF_DIR / "exo_leg.loops.json"
 
 LEG_JOINTS = ("waist", "hip", "knee", "ankle", "rear_hip", "rear_knee", "cs_hinge", "cs_slide")
@@ -38,27 +40,35 @@ LEG_JOINTS = ("waist", "hip", "knee", "ankle", "rear_hip", "rear_knee", "cs_hing
 
 
 def load_leg(params: LegParams | str | Path | None = None) -> Mechanism:
-    """Load the exoskeleton leg.
+    """Build the exoskeleton leg from its parameters, in memory (nothing is read but them).
+
+    Every run builds the URDF and the loop declaration from the parameters it is given, so an
+    edited parameter file always takes effect; the committed ``urdf/exo_leg.urdf`` and
+    ``.loops.json`` are an export for other tools. Gravity is ``g_m_s2`` along the URDF's −z.
 
     Args:
-        params: ``None`` for the committed leg (``urdf/exo_leg.urdf`` and its loops); a
-            parameter file or :class:`LegParams` to build the URDF for other parameters in
-            memory (nothing is written).
+        params: ``None`` for the default parameter file (``urdf/exo_leg.toml``), a parameter
+            file, or :class:`LegParams`.
     """
-    if params is None:
-        return load_mechanism(
-            DEFAULT_URDF_PATH, DEFAULT_LOOPS_PATH, params=load_params(DEFAULT_PARAMS_PATH)
-        )
-    from .urdfgen import leg_loops_json, leg_urdf
-
-    p = params if isinstance(params, LegParams) else load_params(params)
-    return load_mechanism(
-        "<generated exo_leg.urdf>",
-        "<generated exo_leg.loops.json>",
+    if isinstance(params, LegParams):
+        p, path = params, None
+        source = "parameters given in memory"
+    else:
+        path = Path(params) if params is not None else DEFAULT_PARAMS_PATH
+        p = load_params(path)
+        source = f"the leg generated from {path}"
+    label = path.name if path is not None else "parameters"
+    mech = load_mechanism(
+        f"<exo_leg.urdf generated from {label}>",
+        f"<exo_leg.loops.json generated from {label}>",
         params=p,
-        urdf_text=leg_urdf(p),
+        params_path=path,
+        urdf_text=leg_urdf(p, source=label),
         loops_text=leg_loops_json(p),
+        source=source,
     )
+    mech.model.gravity.linear = np.array([0.0, 0.0, -p.g_m_s2])
+    return mech
 
 
 # --- the leg's coordinates and the study's angles ------------------------------------------

@@ -63,6 +63,9 @@ class Mechanism:
         spring_reference_length_m: the spring's reference length [m], if declared.
         urdf_path, loops_path: where it was read from (``None`` for in-memory text).
         params: the leg parameters, for the leg; ``None`` for other mechanisms.
+        params_path: the parameter file they were read from, if any.
+        urdf_text: the URDF the model was built from (for drawing and exporting).
+        source: where the mechanism came from, in words (file names or the generator).
     """
 
     model: pin.Model
@@ -78,6 +81,9 @@ class Mechanism:
     urdf_path: Path | None = None
     loops_path: Path | None = None
     params: LegParams | None = None
+    params_path: Path | None = None
+    urdf_text: str = ""
+    source: str = ""
     _index: dict[str, int] = field(default_factory=dict, repr=False)
 
     def idx_q(self, joint: str) -> int:
@@ -129,13 +135,14 @@ def _read_loops(loops_path: Path, text: str | None = None) -> dict[str, Any]:
     return doc
 
 
-def _build_model(urdf_path: Path | None, urdf_text: str | None, label: Path | str) -> pin.Model:
-    if urdf_text is None:
-        assert urdf_path is not None
-        try:
-            urdf_text = urdf_path.read_text()
-        except FileNotFoundError:
-            raise ModelFileError(urdf_path, "file", "URDF not found") from None
+def _read_urdf(urdf_path: Path) -> str:
+    try:
+        return urdf_path.read_text()
+    except FileNotFoundError:
+        raise ModelFileError(urdf_path, "file", "URDF not found") from None
+
+
+def _build_model(urdf_text: str, label: Path | str) -> pin.Model:
     try:
         ET.fromstring(urdf_text)
     except ET.ParseError as exc:
@@ -151,17 +158,20 @@ def load_mechanism(
     loops_path: str | Path | None = None,
     *,
     params: LegParams | None = None,
+    params_path: str | Path | None = None,
     urdf_text: str | None = None,
     loops_text: str | None = None,
+    source: str = "",
 ) -> Mechanism:
     """Load any URDF and its loop declaration.
 
     Args:
         urdf_path: the URDF file (used for messages only when ``urdf_text`` is given).
         loops_path: the JSON loop declaration; default ``<urdf stem>.loops.json`` beside it.
-        params: parameters to attach (the leg's), if any.
+        params: parameters to attach (the leg's), if any; ``params_path``: their file.
         urdf_text: the URDF as text, instead of reading ``urdf_path``.
         loops_text: the loop declaration as text, instead of reading ``loops_path``.
+        source: where the mechanism comes from, in words (default: the two paths).
 
     Raises:
         ModelFileError: a file is missing or malformed, a loop names a frame that does not exist
@@ -172,7 +182,8 @@ def load_mechanism(
     loops_path = (
         Path(loops_path) if loops_path is not None else urdf_path.with_suffix(".loops.json")
     )
-    model = _build_model(None if urdf_text is not None else urdf_path, urdf_text, urdf_path)
+    text = urdf_text if urdf_text is not None else _read_urdf(urdf_path)
+    model = _build_model(text, urdf_path)
     doc = _read_loops(loops_path, loops_text)
 
     names = tuple(model.names[i] for i in range(1, model.njoints))
@@ -284,5 +295,8 @@ def load_mechanism(
         urdf_path=urdf_path if urdf_text is None else None,
         loops_path=loops_path if loops_text is None else None,
         params=params,
+        params_path=Path(params_path) if params_path is not None else None,
+        urdf_text=text,
+        source=source or f"{urdf_path} and {loops_path}",
         _index=index,
     )

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -39,15 +38,10 @@ class Visual:
 
 
 def urdf_text(mech: Mechanism) -> str:
-    if mech.urdf_path is not None:
-        return Path(mech.urdf_path).read_text()
-    if mech.params is not None:
-        from ..mechanism.urdfgen import leg_urdf
-
-        return leg_urdf(mech.params)
-    raise ParameterError(
-        "the mechanism has no URDF file to draw from (urdf_path is None and it is not the leg)"
-    )
+    """The URDF the mechanism was built from."""
+    if not mech.urdf_text:
+        raise ParameterError(f"the mechanism ({mech.source}) carries no URDF text to draw from")
+    return mech.urdf_text
 
 
 def spring_joints(mech: Mechanism) -> set[int]:

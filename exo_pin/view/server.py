@@ -22,16 +22,12 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..errors import ExoPinError
+from ..errors import ViewerError
 
 LOOPBACK = "127.0.0.1"
 """The only address the viewer's server listens on."""
 _SERVER_START_TIMEOUT_S = 30.0
 _ZMQ_TIMEOUT_MS = 30_000
-
-
-class ViewerError(ExoPinError, RuntimeError):
-    """The meshcat server could not be started or stopped answering."""
 
 
 @contextlib.contextmanager
