@@ -92,7 +92,7 @@ class StrokeError(ClosureError):
 class GaitFileError(ExoPinError):
     """A gait file cannot be read or holds values that cannot be right."""
 
-    hint = "exo-pin gait FILE shows how the file is read (columns, units, cycle)"
+    hint = ""  # the message names the file, the line or column and what was expected
 
 
 class OptimisationError(ExoPinError):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -11,8 +12,35 @@ from exo_pin.mechanism.leg import load_leg
 from exo_pin.mechanism.model import Mechanism, load_mechanism
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
-SHARED = Path(__file__).resolve().parents[1].parent / "shared"
+SHARED_ENV = "EXO_PIN_SHARED"
+
+
+def shared_root(option: str | None = None) -> Path:
+    """The shared data folder: ``--shared DIR``, else ``$EXO_PIN_SHARED``, else ``../shared``."""
+    if option:
+        return Path(option)
+    if os.environ.get(SHARED_ENV):
+        return Path(os.environ[SHARED_ENV])
+    return Path(__file__).resolve().parents[1].parent / "shared"
+
+
+SHARED = shared_root()
 SHARED_GAIT = SHARED / "data" / "gait"
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(
+        "--shared",
+        default=None,
+        metavar="DIR",
+        help=f"the shared data folder (default: ${SHARED_ENV}, else ../shared beside the project)",
+    )
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    global SHARED, SHARED_GAIT
+    SHARED = shared_root(config.getoption("--shared"))
+    SHARED_GAIT = SHARED / "data" / "gait"
 
 
 @pytest.fixture(scope="session")
@@ -34,7 +62,10 @@ def shared_gait_file(*parts: str) -> Path:
     """A file of ../shared/data/gait, or skip the test saying what is missing."""
     path = SHARED_GAIT.joinpath(*parts)
     if not path.exists():
-        pytest.skip(f"shared gait data not found at {path} (../shared beside the project)")
+        pytest.skip(
+            f"shared gait data not found at {path} (../shared beside the project, "
+            f"${SHARED_ENV} or --shared DIR)"
+        )
     return path
 
 

@@ -12,14 +12,16 @@ from exo_pin.gait import detect_grf_events, load_gait
 from exo_pin.gait.cycle import cycle_from_grf, find_sibling_grf
 from exo_pin.gait.trial import DEFAULT_STRIDE_TIME_S, cycle_mean
 
+from . import conftest
+
 FIXTURES = Path(__file__).resolve().parent / "fixtures" / "gait"
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "gait"
+SHARED = conftest.SHARED_GAIT
 SUBJECT01 = SHARED / "opensim-subject01-walk" / "subject01_walk_IK.mot"
 SUBJECT01_GRF = SHARED / "opensim-subject01-walk" / "subject01_walk_grf.mot"
 NORMAL_MOT = SHARED / "opensim-normal-cycle" / "normal.mot"
 needs_shared = pytest.mark.skipif(
     not (SUBJECT01.is_file() and SUBJECT01_GRF.is_file() and NORMAL_MOT.is_file()),
-    reason=f"shared gait trials not found in {SHARED} (they live beside the repository)",
+    reason=f"shared gait trials not found in {SHARED} (../shared, $EXO_PIN_SHARED or --shared)",
 )
 GRF_SAMPLE_S = 1.0 / 600.0  # the subject01 GRF's nominal sampling interval
 

@@ -17,13 +17,15 @@ from exo_pin.gait import GaitFit, fit_gait, load_default_gait, load_gait
 from exo_pin.gait.fourier import fit_series
 from exo_pin.gait.plot import plot_fit
 
+from . import conftest
+
 FIXTURES = Path(__file__).resolve().parent / "fixtures" / "gait"
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "gait"
+SHARED = conftest.SHARED_GAIT
 SUBJECT01 = SHARED / "opensim-subject01-walk" / "subject01_walk_IK.mot"
 NORMAL_MOT = SHARED / "opensim-normal-cycle" / "normal.mot"
 needs_shared = pytest.mark.skipif(
     not (SUBJECT01.is_file() and NORMAL_MOT.is_file()),
-    reason=f"shared gait trials not found in {SHARED} (they live beside the repository)",
+    reason=f"shared gait trials not found in {SHARED} (../shared, $EXO_PIN_SHARED or --shared)",
 )
 
 

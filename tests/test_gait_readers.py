@@ -14,13 +14,15 @@ from exo_pin.errors import GaitFileError
 from exo_pin.gait import CsvLayout, default_gait_path, load_default_gait, load_gait
 from exo_pin.gait.readers import read_gait_file, read_gcd, read_opensim
 
+from . import conftest
+
 FIXTURES = Path(__file__).resolve().parent / "fixtures" / "gait"
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "gait"
+SHARED = conftest.SHARED_GAIT
 SUBJECT01 = SHARED / "opensim-subject01-walk" / "subject01_walk_IK.mot"
 NORMAL_MOT = SHARED / "opensim-normal-cycle" / "normal.mot"
 needs_shared = pytest.mark.skipif(
     not SUBJECT01.is_file() or not NORMAL_MOT.is_file(),
-    reason=f"shared gait trials not found in {SHARED} (they live beside the repository)",
+    reason=f"shared gait trials not found in {SHARED} (../shared, $EXO_PIN_SHARED or --shared)",
 )
 
 # The synthetic gait of tests/fixtures/gait/make_fixtures.py: period 1 s, heel strike 0.3 s.

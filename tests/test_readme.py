@@ -36,3 +36,10 @@ def test_the_two_commands_come_first():
 
 def test_ci_runs_the_readme_test_command():
     assert "make test" in (ROOT / ".ci" / "run").read_text()
+
+
+def test_ci_checks_the_wheel():
+    run = (ROOT / ".ci" / "run").read_text()
+    wheel = (ROOT / ".ci" / "wheel").read_text()
+    assert ".ci/wheel" in run
+    assert "check_wheel.py" in wheel and "exo-pin\" torques" in wheel and "exo-pin\" gait" in wheel

@@ -8,6 +8,7 @@ file and in the dataclass (their names end in ``_mm``); the ``*_m`` properties g
 from __future__ import annotations
 
 import dataclasses
+import importlib.resources
 import math
 import tomllib
 from dataclasses import dataclass
@@ -17,7 +18,8 @@ from ..errors import ParameterError
 
 __all__ = ["DEFAULT_PARAMS_PATH", "LegParams", "load_params"]
 
-DEFAULT_PARAMS_PATH = Path(__file__).resolve().parents[2] / "urdf" / "exo_leg.toml"
+DEFAULT_PARAMS_PATH = Path(str(importlib.resources.files("exo_pin") / "urdf" / "exo_leg.toml"))
+"""The default parameter file, installed with the package (``urdf/`` of the project)."""
 
 _SECTIONS = ("geometry", "mass", "spring", "environment")
 
