@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     from ..design.study import objective_curve, parse_vary, run_spring_design
     from ..errors import ParameterError
     from ..mechanism.leg import load_leg
-    from ..report.plots import plot_objective_curve
+    from ..report.plots import ObjectiveCurve, plot_objective_curve
     from ..study.torques import DEFAULT_SAMPLES, load_gait_input
 
     t0 = time.perf_counter()
@@ -115,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
     json_path = out / "optimise.json"
     json_path.write_text(json.dumps(record, indent=2) + "\n")
     ks, vals = objective_curve(study)
-    png = plot_objective_curve(
+    curve = ObjectiveCurve(
         ks,
         vals,
         objective=study.objective,
@@ -133,8 +133,8 @@ def run(args: argparse.Namespace) -> int:
             ),
         },
         F0_N=study.F0_N,
-        path=out / "optimise.png",
     )
+    png = plot_objective_curve(curve, out / "optimise.png")
     u = study.unit
     print()
     print(f"objective: {study.objective} [{u}] over {gait.source} ({n} samples)")

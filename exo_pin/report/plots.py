@@ -8,6 +8,7 @@ numbers.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -22,6 +23,7 @@ if TYPE_CHECKING:
     from ..mechanism.workspace import WorkspaceResult
 
 __all__ = [
+    "ObjectiveCurve",
     "angle_relations_figure",
     "objective_curve_figure",
     "plot_angle_relations",
@@ -155,36 +157,51 @@ def spring_figure(result: TorqueResult, title: str = "") -> Figure:
     return fig
 
 
-def objective_curve_figure(
-    k_N_per_mm: NDArray[np.float64],
-    values: NDArray[np.float64],
-    *,
-    objective: str,
-    unit: str,
-    k_opt_N_per_mm: float,
-    value_opt: float,
-    study_points: dict[str, tuple[float, float]],
-    F0_N: float,
-    values_no_preload: NDArray[np.float64] | None = None,
-) -> Figure:
+@dataclass(frozen=True)
+class ObjectiveCurve:
+    """A design objective against the stiffness, with its optimum and the study's values.
+
+    Attributes:
+        k_N_per_mm: the stiffnesses [N/mm]; ``values``: the objective there.
+        objective, unit: the objective's name and unit.
+        k_opt_N_per_mm, value_opt: the optimum.
+        study_points: label → ``(k [N/mm], value)`` of points to mark.
+        F0_N: the preload of the curve [N].
+        values_no_preload: the objective at ``F0 = 0``, if drawn as well.
+    """
+
+    k_N_per_mm: NDArray[np.float64]
+    values: NDArray[np.float64]
+    objective: str
+    unit: str
+    k_opt_N_per_mm: float
+    value_opt: float
+    study_points: dict[str, tuple[float, float]]
+    F0_N: float
+    values_no_preload: NDArray[np.float64] | None = None
+
+
+def objective_curve_figure(curve: ObjectiveCurve) -> Figure:
     """The design objective against the stiffness, with the optimum and the study's values."""
+    c = curve
     fig = _figure((7, 4.2))
     ax = fig.subplots()
-    ax.plot(k_N_per_mm, values, color="C0", label=f"{objective} at F0 = {F0_N:.1f} N")
-    if values_no_preload is not None and F0_N != 0:
-        ax.plot(k_N_per_mm, values_no_preload, "--", color="0.5", label=f"{objective} at F0 = 0")
+    ax.plot(c.k_N_per_mm, c.values, color="C0", label=f"{c.objective} at F0 = {c.F0_N:.1f} N")
+    if c.values_no_preload is not None and c.F0_N != 0:
+        label = f"{c.objective} at F0 = 0"
+        ax.plot(c.k_N_per_mm, c.values_no_preload, "--", color="0.5", label=label)
     ax.plot(
-        [k_opt_N_per_mm],
-        [value_opt],
+        [c.k_opt_N_per_mm],
+        [c.value_opt],
         "o",
         color="C3",
         ms=8,
-        label=f"optimum k = {k_opt_N_per_mm:.3f} N/mm",
+        label=f"optimum k = {c.k_opt_N_per_mm:.3f} N/mm",
     )
-    for i, (label, (k, v)) in enumerate(study_points.items()):
+    for i, (label, (k, v)) in enumerate(c.study_points.items()):
         ax.plot([k], [v], "s", color=f"C{i + 1}", ms=7, label=label)
     ax.set_xlabel("CS stiffness k [N/mm]")
-    ax.set_ylabel(f"{objective} [{unit}]")
+    ax.set_ylabel(f"{c.objective} [{c.unit}]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title("Spring design: the wearer's objective against the stiffness")
@@ -211,29 +228,6 @@ def plot_spring(result: TorqueResult, path: str | Path, title: str = "") -> Path
     return _save(spring_figure(result, title), path)
 
 
-def plot_objective_curve(
-    k_N_per_mm: NDArray[np.float64],
-    values: NDArray[np.float64],
-    *,
-    objective: str,
-    unit: str,
-    k_opt_N_per_mm: float,
-    value_opt: float,
-    study_points: dict[str, tuple[float, float]],
-    F0_N: float,
-    path: str | Path,
-    values_no_preload: NDArray[np.float64] | None = None,
-) -> Path:
+def plot_objective_curve(curve: ObjectiveCurve, path: str | Path) -> Path:
     """Write :func:`objective_curve_figure` to ``path`` (PNG)."""
-    fig = objective_curve_figure(
-        k_N_per_mm,
-        values,
-        objective=objective,
-        unit=unit,
-        k_opt_N_per_mm=k_opt_N_per_mm,
-        value_opt=value_opt,
-        study_points=study_points,
-        F0_N=F0_N,
-        values_no_preload=values_no_preload,
-    )
-    return _save(fig, path)
+    return _save(objective_curve_figure(curve), path)

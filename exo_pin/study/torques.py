@@ -7,7 +7,6 @@ This is what ``exo-pin torques`` computes; the writers (CSV, JSON, PNG) live in 
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -82,7 +81,7 @@ def load_gait_input(path: str | Path | None = None, side: str = "r") -> GaitInpu
 def sample_cycle(fit: GaitFit, n_samples: int = DEFAULT_SAMPLES) -> Trajectory:
     """``θ, θ̇, θ̈`` of the fit at ``n_samples`` uniform times over one period ``[0, T)``."""
     if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) or n_samples < 8:
-        raise ParameterError(f"--samples must be an integer >= 8, however it is {n_samples!r}")
+        raise ParameterError(f"n_samples must be an integer >= 8, however it is {n_samples!r}")
     t = np.arange(int(n_samples)) * fit.period_s / int(n_samples)
     th, dth, ddth = fit.evaluate(t)
     return Trajectory(t, th, dth, ddth, source=Path(str(fit.source)).name)
@@ -223,7 +222,7 @@ def csv_table(result: TorqueResult) -> NDArray[np.float64]:
     return table
 
 
-def format_summary(study: TorqueStudy, progress: Callable[[str], None] | None = None) -> str:
+def format_summary(study: TorqueStudy) -> str:
     """The printed table of ``exo-pin torques``."""
     s = study.summary
     sp = s["spring"]
