@@ -76,3 +76,63 @@ class OptimisationError(ExoPinError):
         self.log = log
         text = message if not status else f"{message} (solver status: {status})"
         super().__init__(text)
+
+
+class _FileElementError(ExoPinError):
+    """A file of the human pipeline is wrong at one element (shared message shape).
+
+    Args:
+        path: the file at fault.
+        element: the element, column, row or key inside the file that is wrong.
+        problem: what is wrong, with the offending value, and what was expected.
+        hint: one short sentence telling the user what to do (default: the class's).
+    """
+
+    hint = ""
+
+    def __init__(self, path: object, element: str, problem: str, hint: str | None = None) -> None:
+        self.path = str(path)
+        self.element = element
+        self.problem = problem
+        if hint is not None:
+            self.hint = hint
+        super().__init__(f"{self.path}: {element}: {problem}")
+
+
+class MotionFileError(_FileElementError):
+    """An OpenSim ``.mot``/``.sto`` storage file cannot be read or contradicts the model."""
+
+    hint = "fix the file or export it again from OpenSim (File → Save Motion)"
+
+
+class ExternalLoadsError(_FileElementError):
+    """An ExternalLoads ``.xml`` or its GRF data file cannot be read or is inconsistent."""
+
+    hint = "check the ExternalForce entries against the data file's column labels"
+
+
+class SetupFileError(_FileElementError):
+    """An OpenSim InverseDynamicsTool setup ``.xml`` cannot be read or asks the impossible."""
+
+    hint = "open the setup in OpenSim's Inverse Dynamics dialog or fix the named element"
+
+
+class OsimModelError(ExoPinError):
+    """An OpenSim ``.osim`` model cannot be read, or holds an element exo-pin cannot model.
+
+    Args:
+        path: the file at fault.
+        element: the element inside the file (type and name) that is wrong.
+        problem: what is wrong and what was expected.
+        hint: one sentence saying what the user should do (defaults to :attr:`hint`).
+    """
+
+    hint = "Check the model in OpenSim, or remove the element named above."
+
+    def __init__(self, path: object, element: str, problem: str, hint: str | None = None) -> None:
+        self.path = str(path)
+        self.element = element
+        self.problem = problem
+        if hint is not None:
+            self.hint = hint
+        super().__init__(f"{self.path}: {element}: {problem}. {self.hint}")
