@@ -1,0 +1,225 @@
+"""OpenSim-equal signal processing: padding, the low-pass IIR filter, resampling, GCV splines.
+
+Each function ports the OpenSim 4.6 routine named in its docstring, step for step, so that the
+coordinates reach the inverse dynamics exactly as in OpenSim's InverseDynamicsTool:
+
+1. ``Storage::pad(size/2)`` → :func:`pad` (``Signal::Pad``: reflect and negate about the end
+   values, the time column included, so the time keeps its step);
+2. ``Storage::lowpassIIR(fc)`` → :func:`lowpass_storage`: resample on the smallest time step with
+   a quintic spline when the sampling is not uniform (:func:`resample`), then
+   ``Signal::LowpassIIR`` (:func:`lowpass_iir`): a 3rd-order Butterworth by the bilinear
+   transform with tan pre-warping, run forward and backward;
+3. ``GCVSplineSet(5, storage)`` → :func:`gcv_spline`. With OpenSim's error variance 0, SimTK's
+   ``SplineFitter::fitFromErrorVariance`` (GCVSPL, Woltring 1986) returns the *natural
+   interpolating* spline of degree ``2m − 1``: knots at the samples, derivatives ``m … 2m − 2``
+   zero at both ends. That is what :func:`gcv_spline` builds (tests pin it against OpenSim).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.interpolate import BSpline, make_interp_spline
+from scipy.signal import lfilter, lfiltic
+
+from ..errors import MotionFileError
+
+__all__ = [
+    "butterworth3",
+    "filter_coordinates",
+    "gcv_spline",
+    "lowpass_iir",
+    "lowpass_storage",
+    "pad",
+    "resample",
+]
+
+EPS = float(np.finfo(float).eps)  # SimTK::Eps
+MAX_RESAMPLE_SIZE = 100_000  # Storage::MAX_RESAMPLE_SIZE
+
+
+def _pad_once(a: np.ndarray, n: int) -> np.ndarray:
+    size = a.shape[0]
+    front = 2.0 * a[0] - a[n:0:-1]
+    back = 2.0 * a[-1] - a[size - 2 : size - 2 - n : -1] if size - 2 - n >= 0 else None
+    if back is None:  # slice to the start (n == size - 1)
+        back = 2.0 * a[-1] - a[size - 2 :: -1]
+    return np.concatenate([front, a, back], axis=0)
+
+
+def pad(values: np.ndarray, n: int) -> np.ndarray:
+    """``Signal::Pad``: prepend and append ``n`` samples, reflected and negated about the ends.
+
+    ``s[-k] = 2 s[0] − s[k]`` and ``s[N−1+k] = 2 s[N−1] − s[N−1−k]``. When ``n`` is not smaller
+    than the signal, OpenSim pads repeatedly by ``size − 1``; so does this. Works along axis 0.
+    """
+    a = np.asarray(values, dtype=float)
+    if n <= 0:
+        return a.copy()
+    size = a.shape[0]
+    if n < size:
+        return _pad_once(a, n)
+    new_size = size + 2 * n
+    step = size - 1
+    while a.shape[0] < new_size:
+        a = _pad_once(a, step)
+        size = a.shape[0]
+        step = min((new_size - size) // 2, size - 1)
+    return a
+
+
+def butterworth3(dt: float, fc_hz: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """The coefficients ``(a, b)`` of ``Signal::LowpassIIR`` and the cutoff actually used [Hz].
+
+    OpenSim clamps ``fc ≥ fs/2`` to ``0.49 fs``; so does this. ``a`` multiplies the input and
+    ``b`` the output (``b[0] = 1``), i.e. ``y[i] = Σ a[k] x[i−k] − Σ_{k≥1} b[k] y[i−k]``.
+    """
+    fs = 1.0 / dt
+    if fc_hz >= 0.5 * fs:
+        fc_hz = 0.49 * fs
+    wc = 2.0 * math.pi * fc_hz
+    wa = math.tan(wc * dt / 2.0)
+    wa2 = wa * wa
+    wa3 = wa * wa * wa
+    denom = (wa + 1) * (wa * wa + wa + 1.0)
+    a = np.array([wa3 / denom, 3 * wa3 / denom, 3 * wa3 / denom, wa3 / denom])
+    b = np.array(
+        [
+            1.0,
+            (3 * wa3 + 2 * wa2 - 2 * wa - 3) / denom,
+            (3 * wa3 - 2 * wa2 - 2 * wa + 3) / denom,
+            (wa - 1) * (wa2 - wa + 1) / denom,
+        ]
+    )
+    return a, b, fc_hz
+
+
+def _one_pass(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    # OpenSim copies the first samples (its loop then overwrites sample 3), so y[0:3] = x[0:3]
+    # and the recursion runs from i = 3 on: an IIR filter whose initial state is those samples.
+    y = np.empty_like(x)
+    y[:3] = x[:3]
+    if x.shape[0] > 3:
+        zi = np.stack([lfiltic(a, b, y[2::-1, j], x[2::-1, j]) for j in range(x.shape[1])], axis=1)
+        y[3:], _ = lfilter(a, b, x[3:], axis=0, zi=zi)
+    return y
+
+
+def lowpass_iir(values: np.ndarray, dt: float, fc_hz: float) -> np.ndarray:
+    """``Signal::LowpassIIR``: the zero-phase 3rd-order Butterworth of OpenSim (along axis 0).
+
+    Args:
+        values: (N,) or (N, m) uniformly sampled signal(s).
+        dt: the sampling step [s].
+        fc_hz: the cutoff [Hz] (clamped to 0.49 of the sampling frequency as OpenSim does).
+    """
+    x = np.asarray(values, dtype=float)
+    flat = x.ndim == 1
+    x2 = x.reshape(x.shape[0], -1)
+    a, b, _ = butterworth3(dt, fc_hz)
+    forward = _one_pass(x2, a, b)
+    backward = _one_pass(forward[::-1].copy(), a, b)[::-1]
+    out = np.ascontiguousarray(backward)
+    return out.ravel() if flat else out
+
+
+def gcv_spline(x: np.ndarray, y: np.ndarray, degree: int = 5, source: str = "<data>") -> BSpline:
+    """OpenSim's ``GCVSpline(degree, …)`` with error variance 0: the natural interpolating spline.
+
+    Args:
+        x: (N,) strictly increasing abscissae (times).
+        y: (N,) or (N, m) values; several columns share one fit (one linear solve).
+        degree: odd degree ``2m − 1`` (OpenSim uses 5 for coordinates, 3 for external loads).
+        source: what the data are (for messages).
+
+    Returns:
+        a scipy ``BSpline``; ``spline(t, nu)`` is the ``nu``-th derivative.
+
+    Raises:
+        MotionFileError: an even degree, or fewer than ``degree + 1`` samples (GCVSPL needs 2m).
+    """
+    if degree < 1 or degree % 2 == 0:
+        raise MotionFileError(source, "spline", f"degree {degree} must be odd (2m - 1)")
+    m = (degree + 1) // 2
+    x = np.asarray(x, dtype=float)
+    if x.size < 2 * m:
+        raise MotionFileError(
+            source,
+            "rows",
+            f"{x.size} samples are too few for a degree-{degree} spline (need at least {2 * m})",
+        )
+    y = np.asarray(y, dtype=float)
+    if degree == 1:
+        return make_interp_spline(x, y, k=1)
+    zero = np.zeros(y.shape[1:])
+    natural = [(d, zero) for d in range(m, 2 * m - 1)]
+    return make_interp_spline(x, y, k=degree, bc_type=(natural, natural))
+
+
+def resample(
+    time: np.ndarray, values: np.ndarray, dt: float, degree: int = 5, source: str = "<data>"
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """``Storage::resample``: evaluate a GCV spline of each column on a uniform grid.
+
+    The grid is built as OpenSim's ``GCVSplineSet::constructStorage`` builds it,
+    ``for (x = first; x <= last; x += dt)``, the rounding of that running sum included.
+
+    Returns:
+        (times, values, dt) with ``dt`` possibly enlarged to keep ≤ 100000 samples.
+    """
+    time = np.asarray(time, dtype=float)
+    if (time[-1] - time[0]) / dt > MAX_RESAMPLE_SIZE:
+        dt = (time[-1] - time[0]) / MAX_RESAMPLE_SIZE
+    spline = gcv_spline(time, values, degree, source)
+    grid = []
+    x = float(time[0])
+    last = float(time[-1])
+    while x <= last:
+        grid.append(x)
+        x += dt
+    t = np.array(grid)
+    return t, np.asarray(spline(t)), dt
+
+
+def lowpass_storage(
+    time: np.ndarray, values: np.ndarray, fc_hz: float, source: str = "<data>"
+) -> tuple[np.ndarray, np.ndarray]:
+    """``Storage::lowpassIIR``: resample on the smallest step if not uniform, then filter.
+
+    Raises:
+        MotionFileError: two equal times, or fewer than 4 samples (OpenSim would log an error
+            and return the data unfiltered; exo-pin refuses instead of returning a wrong number).
+    """
+    time = np.asarray(time, dtype=float)
+    values = np.asarray(values, dtype=float)
+    n = time.size
+    if n < 4:
+        raise MotionFileError(source, "rows", f"{n} samples are too few to filter (need 4)")
+    dtmin = float(np.min(np.diff(time)))
+    if dtmin < EPS:
+        raise MotionFileError(
+            source, "time", f"smallest time step {dtmin:.3g} s: the data cannot be resampled"
+        )
+    avg = (time[-1] - time[0]) / (n - 1)
+    if avg - dtmin > EPS:
+        time, values, dtmin = resample(time, values, dtmin, 5, source)
+    return time, lowpass_iir(values, dtmin, fc_hz)
+
+
+def filter_coordinates(
+    time: np.ndarray, values: np.ndarray, fc_hz: float, source: str = "<data>"
+) -> tuple[np.ndarray, np.ndarray]:
+    """What the InverseDynamicsTool does to its coordinates before the splines.
+
+    ``pad(size/2)`` then ``lowpassIIR(fc)`` when ``fc >= 0``; unchanged when ``fc < 0``.
+
+    Returns:
+        (times, values) of the padded, possibly resampled, filtered storage.
+    """
+    time = np.asarray(time, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if fc_hz < 0:
+        return time.copy(), values.copy()
+    half = time.size // 2
+    return lowpass_storage(pad(time, half), pad(values, half), fc_hz, source)

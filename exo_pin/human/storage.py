@@ -1,0 +1,252 @@
+"""OpenSim storage files (``.mot``/``.sto``): read them checked, write them as OpenSim does.
+
+A storage file is a header of ``key=value`` lines (the first line may be the storage's name),
+closed by ``endheader``, then a line of tab-separated column labels starting with ``time``, then
+one row of numbers per frame. Reading checks what OpenSim would silently accept or choke on:
+a missing ``endheader``, rows of the wrong length, non-numbers and NaN (named by file, column and
+time), duplicate columns and a time column that does not increase. Writing follows OpenSim's
+``Storage::print``: name, ``version=1``, ``nRows``, ``nColumns``, ``inDegrees``, ``endheader``,
+the labels, and ``%16.8f`` numbers separated by tabs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import MotionFileError
+
+__all__ = ["Storage", "coordinate_label", "read_storage", "write_storage"]
+
+
+@dataclass(frozen=True)
+class Storage:
+    """The contents of an OpenSim storage file.
+
+    Attributes:
+        path: the file read (None for a storage built in memory).
+        name: the storage's name (the first header line when it holds no ``=``).
+        header: ``key → value`` of the header's ``key=value`` lines.
+        labels: the data column labels in file order (``time`` excluded).
+        time: (N,) times [s], strictly increasing.
+        data: (N, len(labels)) values, all finite.
+        in_degrees: the header's ``inDegrees`` flag (False when absent, as OpenSim assumes).
+    """
+
+    path: Path | None
+    name: str
+    header: Mapping[str, str]
+    labels: tuple[str, ...]
+    time: np.ndarray
+    data: np.ndarray
+    in_degrees: bool
+    _index: dict[str, int] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_index", {k: i for i, k in enumerate(self.labels)})
+
+    @property
+    def where(self) -> str:
+        """The file name for messages (``<memory>`` when not read from a file)."""
+        return str(self.path) if self.path is not None else "<memory>"
+
+    def has(self, label: str) -> bool:
+        """Whether the storage has the data column ``label``."""
+        return label in self._index
+
+    def column(self, label: str) -> np.ndarray:
+        """One data column (a copy).
+
+        Raises:
+            MotionFileError: there is no such column.
+        """
+        if label not in self._index:
+            raise MotionFileError(
+                self.where,
+                f"column '{label}'",
+                f"not found; the file has columns {', '.join(self.labels)}",
+            )
+        return self.data[:, self._index[label]].copy()
+
+    def columns_with_prefix(self, prefix: str) -> tuple[str, ...]:
+        """The labels starting with ``prefix``, in file order (OpenSim's identifier match)."""
+        if not prefix:
+            return ()
+        return tuple(label for label in self.labels if label.startswith(prefix))
+
+
+def coordinate_label(label: str) -> str:
+    """OpenSim 4 state labels ``/jointset/hip_r/hip_flexion_r/value`` → ``hip_flexion_r``."""
+    parts = [p for p in label.strip().split("/") if p]
+    if len(parts) >= 2 and parts[-1] == "value":
+        return parts[-2]
+    return label.strip()
+
+
+def _split(line: str) -> list[str]:
+    cells = line.split("\t") if "\t" in line else line.split()
+    cells = [c.strip() for c in cells]
+    while cells and not cells[-1]:
+        cells.pop()  # trailing tabs, as OpenSim writes them in some files
+    return cells
+
+
+def read_storage(path: str | Path) -> Storage:
+    """Read and check an OpenSim ``.mot``/``.sto`` file.
+
+    Args:
+        path: the file.
+
+    Raises:
+        MotionFileError: the file cannot be read, has no ``endheader``, no ``time`` first
+            column, a row of the wrong length, a cell that is not a finite number (named by
+            column and time), duplicate column labels, or times that do not increase.
+    """
+    path = Path(path)
+    try:
+        lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    except OSError as exc:
+        raise MotionFileError(path, "file", f"cannot be read ({exc.strerror})") from exc
+    end = next((i for i, s in enumerate(lines) if s.strip().lower() == "endheader"), None)
+    if end is None:
+        raise MotionFileError(
+            path,
+            "header",
+            "no 'endheader' line: expected an OpenSim storage header (name, version=…, "
+            "nRows=…, nColumns=…, inDegrees=yes|no, endheader) before the column labels",
+        )
+    header: dict[str, str] = {}
+    name = ""
+    for i, raw in enumerate(lines[:end]):
+        if "=" in raw:
+            key, _, value = raw.partition("=")
+            header[key.strip()] = value.strip()
+        elif i == 0:
+            name = raw.strip()
+    label_at = next((i for i in range(end + 1, len(lines)) if lines[i].strip()), None)
+    if label_at is None:
+        raise MotionFileError(path, f"line {end + 2}", "expected the column labels after endheader")
+    labels = _split(lines[label_at])
+    if not labels or labels[0].lower() != "time":
+        raise MotionFileError(
+            path,
+            f"line {label_at + 1} (column labels)",
+            f"the first column is {labels[0] if labels else 'missing'!r}, expected 'time'",
+        )
+    seen: dict[str, int] = {}
+    for j, label in enumerate(labels):
+        if label in seen:
+            raise MotionFileError(
+                path,
+                f"column '{label}'",
+                f"appears twice (columns {seen[label] + 1} and {j + 1}); each label must be unique",
+            )
+        seen[label] = j
+    rows: list[list[float]] = []
+    row_lines: list[int] = []
+    for i in range(label_at + 1, len(lines)):
+        if not lines[i].strip():
+            continue
+        cells = _split(lines[i])
+        if len(cells) != len(labels):
+            raise MotionFileError(
+                path,
+                f"line {i + 1}",
+                f"{len(cells)} cells where {len(labels)} were expected (one per column label)",
+            )
+        try:
+            rows.append([float(c) for c in cells])
+        except ValueError:
+            bad = next(j for j, c in enumerate(cells) if not _is_float(c))
+            raise MotionFileError(
+                path,
+                f"line {i + 1}, column '{labels[bad]}'",
+                f"{cells[bad]!r} is not a number",
+            ) from None
+        row_lines.append(i + 1)
+    if not rows:
+        raise MotionFileError(path, "data", "no data rows after the column labels")
+    table = np.array(rows, dtype=float)
+    bad_rows, bad_cols = np.nonzero(~np.isfinite(table))
+    if bad_rows.size:
+        r, c = int(bad_rows[0]), int(bad_cols[0])
+        when = f"time {table[r, 0]:.6g} s" if c else "the time column"
+        raise MotionFileError(
+            path,
+            f"line {row_lines[r]}, column '{labels[c]}' ({when})",
+            f"{table[r, c]!r} where a finite number was expected "
+            f"({bad_rows.size} non-finite cells in the file)",
+        )
+    time = table[:, 0]
+    steps = np.diff(time)
+    if steps.size and not np.all(steps > 0):
+        k = int(np.argmax(steps <= 0))
+        raise MotionFileError(
+            path,
+            f"line {row_lines[k + 1]}, column 'time'",
+            f"time {time[k + 1]:.9g} s does not increase after {time[k]:.9g} s "
+            "(times must be strictly increasing)",
+        )
+    in_degrees = header.get("inDegrees", "no").strip().lower() in ("yes", "true", "1")
+    return Storage(
+        path=path,
+        name=name,
+        header=header,
+        labels=tuple(labels[1:]),
+        time=time.copy(),
+        data=np.ascontiguousarray(table[:, 1:]),
+        in_degrees=in_degrees,
+    )
+
+
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def format_storage(
+    name: str,
+    labels: Sequence[str],
+    time: np.ndarray,
+    data: np.ndarray,
+    *,
+    in_degrees: bool = False,
+) -> str:
+    """The text OpenSim's ``Storage::print`` writes for these columns (``time`` prepended)."""
+    time = np.asarray(time, dtype=float)
+    data = np.asarray(data, dtype=float).reshape(time.size, len(labels))
+    if not (np.all(np.isfinite(time)) and np.all(np.isfinite(data))):
+        raise ValueError("format_storage: refusing to write non-finite values")
+    head = [
+        name,
+        "version=1",
+        f"nRows={time.size}",
+        f"nColumns={len(labels) + 1}",
+        f"inDegrees={'yes' if in_degrees else 'no'}",
+        "endheader",
+        "\t".join(("time", *labels)),
+    ]
+    table = np.column_stack([time, data])
+    body = ["\t".join(f"{v:16.8f}" for v in row) for row in table]
+    return "\n".join(head + body) + "\n"
+
+
+def write_storage(
+    path: str | Path,
+    name: str,
+    labels: Sequence[str],
+    time: np.ndarray,
+    data: np.ndarray,
+    *,
+    in_degrees: bool = False,
+) -> Path:
+    """Write columns as an OpenSim storage file (see :func:`format_storage`); returns the path."""
+    path = Path(path)
+    path.write_text(format_storage(name, labels, time, data, in_degrees=in_degrees))
+    return path
