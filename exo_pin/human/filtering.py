@@ -18,6 +18,7 @@ coordinates reach the inverse dynamics exactly as in OpenSim's InverseDynamicsTo
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import BSpline, make_interp_spline
@@ -26,6 +27,7 @@ from scipy.signal import lfilter, lfiltic
 from ..errors import MotionFileError
 
 __all__ = [
+    "NaturalSpline",
     "butterworth3",
     "filter_coordinates",
     "gcv_spline",
@@ -124,7 +126,44 @@ def lowpass_iir(values: np.ndarray, dt: float, fc_hz: float) -> np.ndarray:
     return out.ravel() if flat else out
 
 
-def gcv_spline(x: np.ndarray, y: np.ndarray, degree: int = 5, source: str = "<data>") -> BSpline:
+@dataclass(frozen=True)
+class NaturalSpline:
+    """A natural spline of degree ``2m − 1`` and its extension outside the knots.
+
+    Inside ``[x[0], x[-1]]`` it is the interpolating B-spline. Outside, a natural spline is the
+    polynomial of degree ``m − 1`` that continues it (the end's Taylor polynomial), which is how
+    GCVSPL's ``SPLDER`` (and so OpenSim's ``GCVSpline``) evaluates there.
+
+    Attributes:
+        bspline: the scipy B-spline (axis 0 = x).
+        m: half the order (3 for quintic, 2 for cubic, 1 for linear).
+    """
+
+    bspline: BSpline
+    m: int
+
+    def __call__(self, x: np.ndarray | float, nu: int = 0) -> np.ndarray:
+        """The ``nu``-th derivative at ``x`` (shape ``x.shape + value shape``)."""
+        x = np.asarray(x, dtype=float)
+        out = np.asarray(self.bspline(x, nu))
+        t = self.bspline.t
+        k = self.bspline.k
+        lo, hi = t[k], t[-k - 1]
+        for end, mask in ((lo, x < lo), (hi, x > hi)):
+            if not np.any(mask):
+                continue
+            h = (x[mask] - end).reshape((-1,) + (1,) * (out.ndim - x.ndim))
+            ext = np.zeros((h.shape[0],) + out.shape[x.ndim :])
+            for order in range(nu, self.m):
+                coef = np.asarray(self.bspline(end, order))
+                ext = ext + coef * h ** (order - nu) / math.factorial(order - nu)
+            out[mask] = ext
+        return out
+
+
+def gcv_spline(
+    x: np.ndarray, y: np.ndarray, degree: int = 5, source: str = "<data>"
+) -> NaturalSpline:
     """OpenSim's ``GCVSpline(degree, …)`` with error variance 0: the natural interpolating spline.
 
     Args:
@@ -134,7 +173,7 @@ def gcv_spline(x: np.ndarray, y: np.ndarray, degree: int = 5, source: str = "<da
         source: what the data are (for messages).
 
     Returns:
-        a scipy ``BSpline``; ``spline(t, nu)`` is the ``nu``-th derivative.
+        a :class:`NaturalSpline`; ``spline(t, nu)`` is the ``nu``-th derivative.
 
     Raises:
         MotionFileError: an even degree, or fewer than ``degree + 1`` samples (GCVSPL needs 2m).
@@ -151,10 +190,10 @@ def gcv_spline(x: np.ndarray, y: np.ndarray, degree: int = 5, source: str = "<da
         )
     y = np.asarray(y, dtype=float)
     if degree == 1:
-        return make_interp_spline(x, y, k=1)
+        return NaturalSpline(make_interp_spline(x, y, k=1), 1)
     zero = np.zeros(y.shape[1:])
     natural = [(d, zero) for d in range(m, 2 * m - 1)]
-    return make_interp_spline(x, y, k=degree, bc_type=(natural, natural))
+    return NaturalSpline(make_interp_spline(x, y, k=degree, bc_type=(natural, natural)), m)
 
 
 def resample(
