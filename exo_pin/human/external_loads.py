@@ -101,12 +101,17 @@ class ExternalLoads:
     @property
     def bodies(self) -> tuple[str, ...]:
         """Every body the loads name (applied to or expressed in), ground excluded."""
-        names: list[str] = []
+        named = [b for f in self.forces for b in (f.body, f.force_in, f.point_in)]
+        return tuple(dict.fromkeys(b for b in named if b != GROUND))
+
+    @property
+    def pose_bodies(self) -> tuple[str, ...]:
+        """The bodies whose pose :func:`in_ground` needs (body-expressed data, origin points)."""
+        needed = []
         for f in self.forces:
-            for b in (f.body, f.force_in, f.point_in if f.point_columns else f.body):
-                if b != GROUND and b not in names:
-                    names.append(b)
-        return tuple(names)
+            needed.append(f.force_in)
+            needed.append(f.point_in if f.point_columns else f.body)
+        return tuple(dict.fromkeys(b for b in needed if b != GROUND))
 
     def check_bodies(self, known: Collection[str], model: str = "the model") -> None:
         """Raise if a load names a body the model lacks.
