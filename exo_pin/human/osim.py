@@ -1,0 +1,263 @@
+"""An OpenSim 4 model as a Pinocchio model, seen through OpenSim's coordinates.
+
+``load_osim`` reads a ``.osim`` file (:mod:`exo_pin.human.osim_xml`), builds a ``pin.Model``
+(:mod:`exo_pin.human.osim_model`) and returns a :class:`HumanModel` whose inputs and outputs are
+OpenSim's coordinates, speeds and generalized forces, in OpenSim's multibody-tree order (the order
+of the columns the InverseDynamicsTool writes). The coupling map ``q_pin = f(q)`` gives
+``v_pin = J v`` and ``a_pin = J a + J̇ v``; generalized forces come back as ``τ = Jᵀ τ_pin``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from scipy.spatial.transform import Rotation
+
+from exo_pin.errors import ParameterError
+from exo_pin.human.osim_model import BuiltModel, RotationMap, ScalarMap, build_model
+from exo_pin.human.osim_xml import CoordinateCoupler, HumanCoordinate, read_osim
+
+__all__ = ["HumanCoordinate", "HumanModel", "PointLoad", "load_osim"]
+
+
+@dataclass(frozen=True)
+class PointLoad:
+    """A force [N] applied at a point [m] of a body, plus a torque [N·m]; all in ground."""
+
+    body: str
+    force: np.ndarray
+    point: np.ndarray
+    torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.cross(a, b)
+
+
+@dataclass(frozen=True)
+class HumanModel:
+    """A wearer's model: the pin.Model, OpenSim's coordinates and the map between them."""
+
+    path: Path
+    name: str
+    model: pin.Model
+    coordinates: tuple[HumanCoordinate, ...]
+    body_frame: dict[str, int]
+    total_mass: float
+    gravity: np.ndarray
+    ignored: tuple[str, ...]
+    couplers: tuple[CoordinateCoupler, ...]
+    scalar_maps: tuple[ScalarMap, ...]
+    rotation_maps: tuple[RotationMap, ...]
+    data: pin.Data = field(repr=False, compare=False)
+
+    @property
+    def n(self) -> int:
+        """Number of OpenSim coordinates."""
+        return len(self.coordinates)
+
+    def index(self, name: str) -> int:
+        """Position of coordinate ``name`` in :attr:`coordinates`."""
+        for i, c in enumerate(self.coordinates):
+            if c.name == name:
+                return i
+        raise ParameterError(
+            f"{self.path}: no coordinate '{name}'; the model has "
+            f"{', '.join(c.name for c in self.coordinates)}"
+        )
+
+    # -- the coupling map ---------------------------------------------------------------------
+    def _check(self, x: np.ndarray | None, what: str, frames: bool) -> np.ndarray:
+        if x is None:
+            x = np.zeros((1, self.n)) if not frames else None
+        arr = np.asarray(x, dtype=float)
+        arr = arr.reshape(1, -1) if arr.ndim == 1 else arr
+        if arr.ndim != 2 or arr.shape[1] != self.n:
+            raise ParameterError(
+                f"{what} must have {self.n} columns (one per coordinate of "
+                f"{self.path.name}), got shape {np.shape(x)}"
+            )
+        return arr
+
+    def pin_states(
+        self, Q: np.ndarray, V: np.ndarray | None = None, A: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Over T frames: (Q_pin (T, nq), V_pin (T, nv), A_pin (T, nv), J (T, nv, n))."""
+        Q = self._check(Q, "q", False)
+        T = Q.shape[0]
+        V = self._check(V if V is not None else np.zeros_like(Q), "v", False)
+        A = self._check(A if A is not None else np.zeros_like(Q), "a", False)
+        m = self.model
+        Qp = np.tile(pin.neutral(m), (T, 1))
+        Vp = np.zeros((T, m.nv))
+        Ap = np.zeros((T, m.nv))
+        J = np.zeros((T, m.nv, self.n))
+        for s in self.scalar_maps:
+            x, xd, xdd = Q[:, s.coordinate], V[:, s.coordinate], A[:, s.coordinate]
+            if s.identity:
+                Qp[:, s.iq], Vp[:, s.iv], Ap[:, s.iv] = x, xd, xdd
+                J[:, s.iv, s.coordinate] = 1.0
+                continue
+            d1 = s.function.d1(x)
+            Qp[:, s.iq] = s.function.value(x)
+            Vp[:, s.iv] = d1 * xd
+            Ap[:, s.iv] = d1 * xdd + s.function.d2(x) * xd * xd
+            J[:, s.iv, s.coordinate] = d1
+        for r in self.rotation_maps:
+            c = list(r.coordinates)
+            R = Rotation.from_euler("XYZ", Q[:, c[:3]])
+            Rt = np.transpose(R.as_matrix(), (0, 2, 1))
+            w_m = np.einsum("tij,tj->ti", Rt, V[:, c[:3]])
+            dw_m = np.einsum("tij,tj->ti", Rt, A[:, c[:3]])
+            if r.kind == "ball":
+                Qp[:, r.iq : r.iq + 4] = R.as_quat()
+                Vp[:, r.iv : r.iv + 3], Ap[:, r.iv : r.iv + 3] = w_m, dw_m
+                J[:, r.iv : r.iv + 3, c[0] : c[0] + 3] = Rt
+                continue
+            v_m = np.einsum("tij,tj->ti", Rt, V[:, c[3:]])
+            Qp[:, r.iq : r.iq + 3] = Q[:, c[3:]]
+            Qp[:, r.iq + 3 : r.iq + 7] = R.as_quat()
+            Vp[:, r.iv : r.iv + 3], Vp[:, r.iv + 3 : r.iv + 6] = v_m, w_m
+            Ap[:, r.iv : r.iv + 3] = np.einsum("tij,tj->ti", Rt, A[:, c[3:]]) - _cross(w_m, v_m)
+            Ap[:, r.iv + 3 : r.iv + 6] = dw_m
+            J[:, r.iv : r.iv + 3, c[3] : c[3] + 3] = Rt
+            J[:, r.iv + 3 : r.iv + 6, c[0] : c[0] + 3] = Rt
+        return Qp, Vp, Ap, J
+
+    def pin_state(
+        self, q: np.ndarray, v: np.ndarray | None = None, a: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One frame: (q_pin, v_pin = J v, a_pin = J a + J̇ v, J (nv, n))."""
+        Qp, Vp, Ap, J = self.pin_states(q, v, a)
+        return Qp[0], Vp[0], Ap[0], J[0]
+
+    def pin_state_into(
+        self,
+        model: pin.Model,
+        q: np.ndarray,
+        v: np.ndarray | None = None,
+        a: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Like :meth:`pin_state` for a model holding the human joints by name plus extras.
+
+        The extra joints are left at their neutral configuration and zero velocity; J has
+        ``model.nv`` rows.
+        """
+        qh, vh, ah, Jh = self.pin_state(q, v, a)
+        qx, vx, ax = pin.neutral(model), np.zeros(model.nv), np.zeros(model.nv)
+        Jx = np.zeros((model.nv, self.n))
+        for jid in range(1, self.model.njoints):
+            name = self.model.names[jid]
+            if not model.existJointName(name):
+                raise ParameterError(
+                    f"the model '{model.name}' has no joint '{name}' of " f"{self.path.name}"
+                )
+            src, dst = self.model.joints[jid], model.joints[model.getJointId(name)]
+            if (src.nq, src.nv) != (dst.nq, dst.nv):
+                raise ParameterError(
+                    f"joint '{name}' of '{model.name}' has nq, nv = "
+                    f"{dst.nq}, {dst.nv}; expected {src.nq}, {src.nv}"
+                )
+            qx[dst.idx_q : dst.idx_q + dst.nq] = qh[src.idx_q : src.idx_q + src.nq]
+            sv, dv = slice(src.idx_v, src.idx_v + src.nv), slice(dst.idx_v, dst.idx_v + dst.nv)
+            vx[dv], ax[dv], Jx[dv] = vh[sv], ah[sv], Jh[sv]
+        return qx, vx, ax, Jx
+
+    # -- kinematics and dynamics ----------------------------------------------------------------
+    def body_placements(self, q: np.ndarray) -> dict[str, pin.SE3]:
+        """Every body's pose in ground at coordinates ``q``."""
+        qp = self.pin_state(q)[0]
+        pin.framesForwardKinematics(self.model, self.data, qp)
+        return {b: self.data.oMf[f].copy() for b, f in self.body_frame.items()}
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """The (n, n) mass matrix in OpenSim's coordinates, Jᵀ M_pin J."""
+        qp, _, _, J = self.pin_state(q)
+        M = pin.crba(self.model, self.data, qp)
+        M = np.triu(M) + np.triu(M, 1).T
+        return J.T @ M @ J
+
+    def inverse_dynamics(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        a: np.ndarray,
+        loads: Sequence[PointLoad] = (),
+    ) -> np.ndarray:
+        """Generalized forces (n,) [N·m or N], gravity and the external ``loads`` included."""
+        return self.inverse_dynamics_trajectory(q, v, a, [loads])[0]
+
+    def inverse_dynamics_trajectory(
+        self,
+        Q: np.ndarray,
+        V: np.ndarray,
+        A: np.ndarray,
+        loads_per_frame: Sequence[Sequence[PointLoad]] | None = None,
+    ) -> np.ndarray:
+        """Generalized forces (T, n) over T frames; ``loads_per_frame[t]`` are frame t's loads."""
+        Qp, Vp, Ap, J = self.pin_states(Q, V, A)
+        T = Qp.shape[0]
+        if loads_per_frame is not None and len(loads_per_frame) != T:
+            raise ParameterError(
+                f"loads_per_frame has {len(loads_per_frame)} entries for " f"{T} frames"
+            )
+        m, d = self.model, self.data
+        tau_pin = np.empty((T, m.nv))
+        fext = pin.StdVec_Force()
+        for _ in range(m.njoints):
+            fext.append(pin.Force.Zero())
+        joint_of = {b: m.frames[f].parentJoint for b, f in self.body_frame.items()}
+        for t in range(T):
+            loads = () if loads_per_frame is None else loads_per_frame[t]
+            if not loads:
+                tau_pin[t] = pin.rnea(m, d, Qp[t], Vp[t], Ap[t])
+                continue
+            pin.forwardKinematics(m, d, Qp[t])
+            for j in range(m.njoints):
+                fext[j] = pin.Force.Zero()
+            for ld in loads:
+                if ld.body not in joint_of:
+                    raise ParameterError(
+                        f"a load is applied to body '{ld.body}', which "
+                        f"{self.path.name} does not have"
+                    )
+                j = joint_of[ld.body]
+                f = np.asarray(ld.force, float)
+                n = np.asarray(ld.torque, float) + np.cross(np.asarray(ld.point, float), f)
+                fext[j] = fext[j] + d.oMi[j].actInv(pin.Force(f, n))
+            tau_pin[t] = pin.rnea(m, d, Qp[t], Vp[t], Ap[t], fext)
+        return np.einsum("tvn,tv->tn", J, tau_pin)
+
+
+def load_osim(path: str | Path, exclude: Sequence[str] = ("Muscles",)) -> HumanModel:
+    """Read an OpenSim 4 model.
+
+    Args:
+        path: the ``.osim`` file.
+        exclude: forces left out of the dynamics, as the ID tool's ``forces_to_exclude``: the
+            keywords ``Muscles``, ``Actuators``, ``All`` (any case), ForceSet group names or
+            force names. Any other force raises :class:`~exo_pin.errors.OsimModelError`.
+
+    Raises:
+        OsimModelError: unreadable file, OpenSim 3 file, unknown or unsupported element.
+    """
+    doc = read_osim(path, tuple(exclude))
+    built: BuiltModel = build_model(doc)
+    return HumanModel(
+        path=doc.path,
+        name=doc.name,
+        model=built.model,
+        coordinates=built.coordinates,
+        body_frame=built.body_frame,
+        total_mass=float(sum(b.mass for b in doc.bodies)),
+        gravity=np.asarray(doc.gravity, float),
+        ignored=doc.ignored,
+        couplers=doc.couplers,
+        scalar_maps=built.scalar_maps,
+        rotation_maps=built.rotation_maps,
+        data=built.model.createData(),
+    )

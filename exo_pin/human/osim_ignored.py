@@ -1,0 +1,115 @@
+"""What of an OpenSim model inverse dynamics ignores, and what it must refuse.
+
+OpenSim's InverseDynamicsTool disables the forces named in ``forces_to_exclude`` (the keywords
+``All``, ``Actuators``, ``Muscles`` in any case, ForceSet group names, force names;
+``DynamicsTool::disableModelForces``); every other enabled force acts. exo-pin models no force
+element, so each force must be excluded or disabled, else :class:`OsimModelError`. Markers,
+contact geometry, controllers, probes, wrap objects and geometry never enter inverse dynamics:
+they are counted in the list this module returns.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from collections import Counter
+from pathlib import Path
+
+from exo_pin.errors import OsimModelError
+
+ACTUATOR_TYPES = (
+    "CoordinateActuator",
+    "ActivationCoordinateActuator",
+    "PointActuator",
+    "TorqueActuator",
+    "BodyActuator",
+    "PointToPointActuator",
+    "McKibbenActuator",
+)
+# ModelComponentSets whose members never enter inverse dynamics.
+IGNORED_SETS = {
+    "MarkerSet": "markers",
+    "ContactGeometrySet": "contact geometry",
+    "ControllerSet": "controllers",
+    "ProbeSet": "probes",
+}
+
+HARMLESS_COMPONENTS = ("PhysicalOffsetFrame", "Marker", "Station")
+
+
+def flag(el: ET.Element, tag: str, default: bool) -> bool:
+    """An element's true/false child ``tag``."""
+    child = el.find(tag)
+    if child is None or child.text is None:
+        return default
+    return child.text.strip().lower() == "true"
+
+
+def objects(model: ET.Element, set_tag: str) -> list[ET.Element]:
+    """The members of a ModelComponentSet (e.g. ``ForceSet``)."""
+    s = model.find(set_tag)
+    if s is None:
+        return []
+    objs = s.find("objects")
+    return [] if objs is None else list(objs)
+
+
+def _is_muscle(tag: str) -> bool:
+    return "Muscle" in tag
+
+
+def _forces(path: Path, model: ET.Element, exclude: tuple[str, ...]) -> list[str]:
+    """Check the ForceSet: every force must be excluded (as the ID tool would) or disabled."""
+    keys = {e.upper() for e in exclude}
+    fs = model.find("ForceSet")
+    groups: dict[str, set[str]] = {}
+    if fs is not None and fs.find("groups") is not None:
+        for g in fs.find("groups"):  # type: ignore[union-attr]
+            groups[g.get("name", "")] = set((g.findtext("members") or "").split())
+    excluded_names = set().union(*(groups.get(e, set()) for e in exclude)) | set(exclude)
+    counts: Counter[str] = Counter()
+    for f in objects(model, "ForceSet"):
+        name = f.get("name", "")
+        disabled = flag(f, "isDisabled", False) or not flag(f, "appliesForce", True)
+        muscle = _is_muscle(f.tag)
+        actuator = muscle or f.tag in ACTUATOR_TYPES
+        if (
+            disabled
+            or "ALL" in keys
+            or (muscle and "MUSCLES" in keys)
+            or (actuator and "ACTUATORS" in keys)
+            or name in excluded_names
+        ):
+            counts[f.tag] += 1
+            continue
+        raise OsimModelError(
+            path,
+            f"ForceSet: {f.tag} {name}",
+            f"this force would act in inverse dynamics and exo-pin does not "
+            f"model it (excluded: {', '.join(exclude) or 'nothing'})",
+            hint=f"Exclude it (load_osim(..., exclude=(..., '{name}'))) or "
+            "remove it from the model.",
+        )
+    return [f"{n} {tag} (ForceSet, excluded)" for tag, n in counts.items()]
+
+
+def ignored_elements(path: Path, model: ET.Element, exclude: tuple[str, ...]) -> list[str]:
+    """Check the ForceSet and ComponentSet; list what inverse dynamics ignores."""
+    ignored = _forces(path, model, exclude)
+    for set_tag, label in IGNORED_SETS.items():
+        n = len(objects(model, set_tag))
+        if n:
+            ignored.append(f"{n} {label} ({set_tag})")
+    for c in objects(model, "ComponentSet"):
+        if c.tag not in HARMLESS_COMPONENTS:
+            raise OsimModelError(
+                path,
+                f"ComponentSet: {c.tag} {c.get('name')}",
+                "unknown component that may change the dynamics",
+            )
+    n_wrap = sum(len(w.findall("./objects/*")) for w in model.iter("WrapObjectSet"))
+    if n_wrap:
+        ignored.append(f"{n_wrap} wrap objects (WrapObjectSet)")
+    n_geom = sum(len(a) for a in model.iter("attached_geometry"))
+    if n_geom:
+        ignored.append(f"{n_geom} attached geometry")
+    return ignored
