@@ -13,10 +13,11 @@ from collections.abc import Sequence
 
 from ..errors import ExoPinError
 from . import export, gait, optimise, torques, urdf, view, workspace
+from . import id as id_
 
 __all__ = ["build_parser", "main"]
 
-_COMMANDS = (urdf, workspace, gait, torques, optimise, export, view)
+_COMMANDS = (urdf, workspace, gait, torques, optimise, export, view, id_)
 
 HINTS = {
     "StrokeError": "the gait stretches or compresses the CS beyond its stroke: move the CS pin "
@@ -54,4 +55,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         hint = HINTS.get(type(exc).__name__)
         if hint and args.command in ("torques", "optimise", "view"):
             print(f"  hint: {hint}", file=sys.stderr)
+        elif getattr(exc, "hint", ""):
+            print(f"  hint: {exc.hint}", file=sys.stderr)
         return 2

@@ -7,6 +7,7 @@ against the setup file's folder, as OpenSim resolves them (it changes into that 
 
 from __future__ import annotations
 
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,7 +50,7 @@ class IDSetup:
 
 def _resolve(base: Path, text: str) -> Path:
     p = Path(text)
-    return p if p.is_absolute() else base / p
+    return p if p.is_absolute() else Path(os.path.normpath(base / p))
 
 
 def read_setup(path: str | Path) -> IDSetup:

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import MotionFileError
 
-__all__ = ["Storage", "coordinate_label", "read_storage", "write_storage"]
+__all__ = ["Storage", "coordinate_label", "format_storage", "read_storage", "write_storage"]
 
 
 @dataclass(frozen=True)
@@ -217,18 +217,23 @@ def format_storage(
     data: np.ndarray,
     *,
     in_degrees: bool = False,
+    description: str = "",
 ) -> str:
-    """The text OpenSim's ``Storage::print`` writes for these columns (``time`` prepended)."""
+    """The text OpenSim's ``Storage::print`` writes for these columns (``time`` prepended).
+
+    ``description`` lines go before ``endheader``, where OpenSim writes a storage's description.
+    """
     time = np.asarray(time, dtype=float)
     data = np.asarray(data, dtype=float).reshape(time.size, len(labels))
     if not (np.all(np.isfinite(time)) and np.all(np.isfinite(data))):
-        raise ValueError("format_storage: refusing to write non-finite values")
+        raise MotionFileError(name, "data", "non-finite values: refusing to write them")
     head = [
         name,
         "version=1",
         f"nRows={time.size}",
         f"nColumns={len(labels) + 1}",
         f"inDegrees={'yes' if in_degrees else 'no'}",
+        *[line for line in description.splitlines() if line.strip()],
         "endheader",
         "\t".join(("time", *labels)),
     ]
@@ -245,8 +250,10 @@ def write_storage(
     data: np.ndarray,
     *,
     in_degrees: bool = False,
+    description: str = "",
 ) -> Path:
     """Write columns as an OpenSim storage file (see :func:`format_storage`); returns the path."""
     path = Path(path)
-    path.write_text(format_storage(name, labels, time, data, in_degrees=in_degrees))
+    text = format_storage(name, labels, time, data, in_degrees=in_degrees, description=description)
+    path.write_text(text)
     return path

@@ -1,0 +1,114 @@
+"""``exo-pin id``: human inverse dynamics from an OpenSim model, motion and ground reactions."""
+
+from __future__ import annotations
+
+import argparse
+
+from ._args import number_arg
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "id",
+        help="human inverse dynamics, equal to OpenSim's InverseDynamicsTool",
+        description="Run an OpenSim InverseDynamicsTool setup unchanged (--setup FILE), or the "
+        "same from --model/--motion/--external-loads. Writes DIR/inverse_dynamics.sto (OpenSim's "
+        "format and column names), DIR/summary.json and DIR/id_moments.png. Files exo-pin did "
+        "not write are kept unless --force.",
+    )
+    p.add_argument("--setup", default=None, metavar="FILE", help="OpenSim ID setup .xml")
+    p.add_argument("--model", default=None, metavar="M.osim", help="OpenSim 4 model")
+    p.add_argument("--motion", default=None, metavar="IK.mot", help="coordinates (.mot/.sto)")
+    p.add_argument(
+        "--external-loads",
+        default=None,
+        metavar="FILE",
+        help="ExternalLoads .xml, or a bare GRF .mot (plates on calcn_r, calcn_l)",
+    )
+    p.add_argument(
+        "--lowpass-hz",
+        type=number_arg("Hz"),
+        default=None,
+        help="coordinate low-pass cutoff [Hz]; negative: no filter (default: the setup's, or -1)",
+    )
+    p.add_argument("--start", type=number_arg("s"), default=None, help="first time [s]")
+    p.add_argument("--end", type=number_arg("s"), default=None, help="last time [s]")
+    p.add_argument(
+        "--allow-missing",
+        action="store_true",
+        help="hold coordinates the motion lacks at their default value (OpenSim's behaviour)",
+    )
+    p.add_argument("--out", default="results/id", help="output folder (default results/id)")
+    p.add_argument("--force", action="store_true", help="overwrite files exo-pin did not write")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import dataclasses
+    import sys
+    import time
+    from pathlib import Path
+
+    from ..errors import ParameterError
+    from ..human.id_report import check_writable, output_paths, summary_table, write_outputs
+    from ..human.id_setup import read_setup, setup_from_options
+    from ..human.id_tool import run_inverse_dynamics
+    from ..human.osim import load_osim
+
+    def progress(text: str) -> None:
+        print(text, file=sys.stderr, flush=True)
+
+    t_start = time.perf_counter()
+    if args.setup is not None:
+        if args.model or args.motion or args.external_loads:
+            raise ParameterError("--setup names its own model, motion and loads: drop --model, "
+                                 "--motion and --external-loads, or drop --setup")  # fmt: skip
+        progress(f"[1/4] reading the setup {args.setup}")
+        setup = read_setup(args.setup)
+        changes = {}
+        if args.lowpass_hz is not None:
+            changes["lowpass_hz"] = args.lowpass_hz
+        if args.start is not None or args.end is not None:
+            t0, t1 = setup.time_range
+            changes["time_range"] = (
+                t0 if args.start is None else args.start,
+                t1 if args.end is None else args.end,
+            )
+        setup = dataclasses.replace(setup, **changes)
+    else:
+        if not (args.model and args.motion):
+            raise ParameterError("give --setup FILE, or --model M.osim and --motion IK.mot")
+        progress("[1/4] reading the options")
+        setup = setup_from_options(
+            args.model,
+            args.motion,
+            args.external_loads,
+            -1.0 if args.lowpass_hz is None else args.lowpass_hz,
+            args.start,
+            args.end,
+        )
+    out = Path(args.out)
+    check_writable(output_paths(out), args.force)  # fail before the work, not after
+    progress(f"[2/4] reading the model {setup.model_file}")
+    hm = load_osim(setup.model_file, setup.forces_to_exclude or ("Muscles",))
+    cutoff = "no filter" if setup.lowpass_hz < 0 else f"low-pass {setup.lowpass_hz:g} Hz"
+    progress(f"[3/4] inverse dynamics: {setup.coordinates_file.name}, {cutoff}")
+    t_id = time.perf_counter()
+    result = run_inverse_dynamics(setup, hm, allow_missing=args.allow_missing)
+    t_id = time.perf_counter() - t_id
+    progress("[4/4] writing the table, the summary and the figure")
+    paths = write_outputs(result, out, force=args.force)
+    print(summary_table(result))
+    if result.defaults:
+        print(f"held at their default value: {', '.join(result.defaults)}")
+    if result.ignored:
+        print(f"ignored (no effect on inverse dynamics): {'; '.join(result.ignored)}")
+    print()
+    for path in paths:
+        print(f"wrote {path}")
+    frames = result.times.size
+    print(
+        f"done in {time.perf_counter() - t_start:.2f} s "
+        f"(inverse dynamics {t_id * 1e3:.0f} ms, {frames / t_id:.0f} frames/s)"
+    )
+    return 0
