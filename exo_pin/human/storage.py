@@ -177,7 +177,7 @@ def read_storage(path: str | Path) -> Storage:
         raise MotionFileError(
             path,
             f"line {row_lines[r]}, column '{labels[c]}' ({when})",
-            f"{table[r, c]!r} where a finite number was expected "
+            f"{float(table[r, c])} where a finite number was expected "
             f"({bad_rows.size} non-finite cells in the file)",
         )
     time = table[:, 0]
