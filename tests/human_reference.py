@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -53,18 +54,23 @@ def run_opensim_id(
         (labels, times, data) of OpenSim's output ``.sto``.
     """
     osim = opensim()
-    tool = osim.InverseDynamicsTool(str(setup))
-    tool.setResultsDir(str(out_dir))
-    tool.setOutputGenForceFileName("opensim_id.sto")
-    if lowpass_hz is not None:
-        tool.setLowpassCutoffFrequency(lowpass_hz)
-    if start is not None:
-        tool.setStartTime(start)
-    if end is not None:
-        tool.setEndTime(end)
-    if external_loads is not None:
-        tool.setExternalLoadsFileName(str(external_loads))
-    assert tool.run()
+    here = os.getcwd()
+    os.chdir(setup.parent)  # OpenSim reads model_file relative to the working folder
+    try:
+        tool = osim.InverseDynamicsTool(str(setup))
+        tool.setResultsDir(str(out_dir))
+        tool.setOutputGenForceFileName("opensim_id.sto")
+        if lowpass_hz is not None:
+            tool.setLowpassCutoffFrequency(lowpass_hz)
+        if start is not None:
+            tool.setStartTime(start)
+        if end is not None:
+            tool.setEndTime(end)
+        if external_loads is not None:
+            tool.setExternalLoadsFileName(str(external_loads))
+        assert tool.run()
+    finally:
+        os.chdir(here)
     st = read_storage(out_dir / "opensim_id.sto")
     return st.labels, st.time, st.data
 

@@ -204,14 +204,11 @@ def run_inverse_dynamics(
     _check_units(motion, hm, cols, coords)
     t0, t1 = setup.time_range
     first, last = float(motion.time[0]), float(motion.time[-1])
+    # No time range: the motion's own (OpenSim's (-inf, inf) would add the padded frames).
+    t0 = first if not np.isfinite(t0) else t0
+    t1 = last if not np.isfinite(t1) else t1
     slack = 1e-6 * max(1.0, abs(first), abs(last))
-    if (
-        t0 > t1
-        or t0 > last + slack
-        or t1 < first - slack
-        or (np.isfinite(t0) and t0 < first - slack)
-        or (np.isfinite(t1) and t1 > last + slack)
-    ):
+    if t0 > t1 or t0 < first - slack or t1 > last + slack:
         raise SetupFileError(
             setup.path or setup.coordinates_file,
             "time_range",
