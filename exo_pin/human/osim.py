@@ -191,6 +191,34 @@ class HumanModel:
         """Generalized forces (n,) [N·m or N], gravity and the external ``loads`` included."""
         return self.inverse_dynamics_trajectory(q, v, a, [loads])[0]
 
+    def _world_wrenches(
+        self, loads_per_frame: Sequence[Sequence[PointLoad]] | None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The loads as (frame, pin joint, wrench [f, n] about the ground origin), summed per
+        (frame, joint) and sorted by frame."""
+        if not loads_per_frame:
+            return np.zeros(0, int), np.zeros(0, int), np.zeros((0, 6))
+        joint_of = {b: self.model.frames[f].parentJoint for b, f in self.body_frame.items()}
+        rows, fpt = [], []
+        for t, loads in enumerate(loads_per_frame):
+            for ld in loads:
+                if ld.body not in joint_of:
+                    raise ParameterError(
+                        f"a load is applied to body '{ld.body}', which {self.path.name} does "
+                        f"not have (bodies: {', '.join(sorted(joint_of))})"
+                    )
+                rows.append((t, joint_of[ld.body]))
+                fpt.append(np.concatenate([ld.force, ld.point, ld.torque]))
+        if not rows:
+            return np.zeros(0, int), np.zeros(0, int), np.zeros((0, 6))
+        key = np.array(rows, dtype=int)
+        v = np.asarray(fpt, dtype=float).reshape(-1, 9)
+        w = np.hstack([v[:, :3], v[:, 6:] + np.cross(v[:, 3:6], v[:, :3])])
+        uniq, inv = np.unique(key, axis=0, return_inverse=True)
+        summed = np.zeros((len(uniq), 6))
+        np.add.at(summed, inv.ravel(), w)
+        return uniq[:, 0], uniq[:, 1], summed
+
     def inverse_dynamics_trajectory(
         self,
         Q: np.ndarray,
@@ -207,29 +235,24 @@ class HumanModel:
             )
         m, d = self.model, self.data
         tau_pin = np.empty((T, m.nv))
+        frames, joints, wrench = self._world_wrenches(loads_per_frame)
         fext = pin.StdVec_Force()
         for _ in range(m.njoints):
             fext.append(pin.Force.Zero())
-        joint_of = {b: m.frames[f].parentJoint for b, f in self.body_frame.items()}
+        zero = pin.Force.Zero()
+        bounds = np.searchsorted(frames, np.arange(T + 1)).tolist()
+        jl = joints.tolist()
         for t in range(T):
-            loads = () if loads_per_frame is None else loads_per_frame[t]
-            if not loads:
+            k0, k1 = bounds[t], bounds[t + 1]
+            if k0 == k1:
                 tau_pin[t] = pin.rnea(m, d, Qp[t], Vp[t], Ap[t])
                 continue
             pin.forwardKinematics(m, d, Qp[t])
-            for j in range(m.njoints):
-                fext[j] = pin.Force.Zero()
-            for ld in loads:
-                if ld.body not in joint_of:
-                    raise ParameterError(
-                        f"a load is applied to body '{ld.body}', which "
-                        f"{self.path.name} does not have"
-                    )
-                j = joint_of[ld.body]
-                f = np.asarray(ld.force, float)
-                n = np.asarray(ld.torque, float) + np.cross(np.asarray(ld.point, float), f)
-                fext[j] = fext[j] + d.oMi[j].actInv(pin.Force(f, n))
+            for k in range(k0, k1):
+                fext[jl[k]] = d.oMi[jl[k]].actInv(pin.Force(wrench[k]))
             tau_pin[t] = pin.rnea(m, d, Qp[t], Vp[t], Ap[t], fext)
+            for k in range(k0, k1):
+                fext[jl[k]] = zero
         return np.einsum("tvn,tv->tn", J, tau_pin)
 
 
