@@ -521,7 +521,7 @@ def test_error_unknown_joint_type(tmp_path: Path) -> None:
     with pytest.raises(
         OsimModelError,
         match=r"edited.osim: joint type GimbalJoint \(hip_r\): "
-        r"unknown joint type 'GimbalJoint'; supported: WeldJoint",
+        r"unknown joint type 'GimbalJoint'; supported: PinJoint, SliderJoint",
     ):
         load_osim(path)
 
@@ -575,3 +575,71 @@ def test_error_missing_and_non_xml_files(tmp_path: Path) -> None:
     with pytest.raises(OsimModelError, match=r"bad.osim: file: is not valid XML"):
         load_osim(bad)
     assert issubclass(OsimModelError, ExoPinError)
+
+
+def test_small_model_coordinates_match_opensims(small: Reference) -> None:
+    kinds = {1: "rotational", 2: "translational", 3: "coupled"}
+    for c, oc in zip(small.hm.coordinates, small.coords, strict=True):
+        assert (c.name, c.motion_type, c.joint) == (
+            oc.getName(),
+            kinds[oc.getMotionType()],
+            oc.getJoint().getName(),
+        )
+        assert c.range == (oc.getRangeMin(), oc.getRangeMax()) == (-2.0, 2.0)
+        assert c.default_value == oc.getDefaultValue() == 0.1
+    # cj_b drives rotation3 through a cubic and translation1 piecewise-linearly: coupled
+    assert small.hm.coordinates[small.hm.index("cj_b")].motion_type == "coupled"
+
+
+def _with_forces(tmp_path: Path, forces: str, groups: str = "") -> Path:
+    text = small_model_text().replace(
+        "<ConstraintSet>",
+        f"<ForceSet><objects>{forces}</objects><groups>{groups}</groups></ForceSet><ConstraintSet>",
+    )
+    path = tmp_path / "forces.osim"
+    path.write_text(text)
+    return path
+
+
+def test_forces_are_excluded_as_the_id_tool_excludes_them(tmp_path: Path) -> None:
+    act = '<CoordinateActuator name="act"><coordinate>pin_q</coordinate></CoordinateActuator>'
+    spring = '<PointToPointSpring name="spring"><stiffness>10</stiffness></PointToPointSpring>'
+    off = '<PointToPointSpring name="off"><appliesForce>false</appliesForce></PointToPointSpring>'
+    group = '<ObjectGroup name="springs"><members>spring</members></ObjectGroup>'
+    path = _with_forces(tmp_path, act + spring + off, group)
+    with pytest.raises(OsimModelError, match=r"ForceSet: CoordinateActuator act: this force"):
+        load_osim(path)  # an actuator is not a muscle: "Muscles" keeps it
+    with pytest.raises(OsimModelError, match=r"ForceSet: PointToPointSpring spring"):
+        load_osim(path, exclude=("actuators",))  # keywords in any case, as OpenSim
+    hm = load_osim(path, exclude=("ACTUATORS", "springs"))  # a ForceSet group name
+    assert "1 CoordinateActuator (ForceSet, excluded)" in hm.ignored
+    assert "2 PointToPointSpring (ForceSet, excluded)" in hm.ignored  # one disabled, one by group
+    assert load_osim(path, exclude=("All",)).model.nv == hm.model.nv
+
+
+def test_error_closed_loop_and_unconnected_body(tmp_path: Path) -> None:
+    text = small_model_text()
+    loop = _joint("PinJoint", "again", "/bodyset/b_pin", "b_ball", ["again_q"])
+    path = tmp_path / "loop.osim"
+    path.write_text(text.replace("</objects></JointSet>", loop + "</objects></JointSet>"))
+    with pytest.raises(OsimModelError, match=r"PinJoint again: its child body 'b_ball' is already"):
+        load_osim(path)
+    lonely = tmp_path / "lonely.osim"
+    lonely.write_text(
+        text.replace("</objects></BodySet>", _body("b_lonely", 9) + "</objects></BodySet>")
+    )
+    with pytest.raises(OsimModelError, match=r"Body b_lonely: no joint connects it"):
+        load_osim(lonely)
+
+
+def test_error_bad_states_and_loads(small: Reference) -> None:
+    hm = small.hm
+    with pytest.raises(
+        ExoPinError, match=rf"q must have {hm.n} columns .*small.osim.*shape \(3,\)"
+    ):
+        hm.inverse_dynamics(np.zeros(3), np.zeros(3), np.zeros(3))
+    with pytest.raises(ExoPinError, match=r"q holds NaN"):
+        hm.mass_matrix(np.full(hm.n, np.nan))
+    z = np.zeros(hm.n)
+    with pytest.raises(ExoPinError, match=r"load is applied to body 'calcn_r', which small.osim"):
+        hm.inverse_dynamics(z, z, z, [PointLoad("calcn_r", np.ones(3), np.zeros(3))])

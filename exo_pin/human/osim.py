@@ -71,26 +71,27 @@ class HumanModel:
         )
 
     # -- the coupling map ---------------------------------------------------------------------
-    def _check(self, x: np.ndarray | None, what: str, frames: bool) -> np.ndarray:
-        if x is None:
-            x = np.zeros((1, self.n)) if not frames else None
+    def _frames(self, x: np.ndarray, what: str, frames: int | None = None) -> np.ndarray:
+        """``x`` as a (T, n) float array; ParameterError naming the shape otherwise."""
         arr = np.asarray(x, dtype=float)
         arr = arr.reshape(1, -1) if arr.ndim == 1 else arr
-        if arr.ndim != 2 or arr.shape[1] != self.n:
+        if arr.ndim != 2 or arr.shape[1] != self.n or (frames is not None and len(arr) != frames):
             raise ParameterError(
-                f"{what} must have {self.n} columns (one per coordinate of "
-                f"{self.path.name}), got shape {np.shape(x)}"
+                f"{what} must have {self.n} columns (one per coordinate of {self.path.name})"
+                f"{'' if frames is None else f' and {frames} rows'}, got shape {np.shape(x)}"
             )
+        if not np.all(np.isfinite(arr)):
+            raise ParameterError(f"{what} holds NaN or infinite values")
         return arr
 
     def pin_states(
         self, Q: np.ndarray, V: np.ndarray | None = None, A: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Over T frames: (Q_pin (T, nq), V_pin (T, nv), A_pin (T, nv), J (T, nv, n))."""
-        Q = self._check(Q, "q", False)
+        Q = self._frames(Q, "q")
         T = Q.shape[0]
-        V = self._check(V if V is not None else np.zeros_like(Q), "v", False)
-        A = self._check(A if A is not None else np.zeros_like(Q), "a", False)
+        V = self._frames(V, "v", T) if V is not None else np.zeros_like(Q)
+        A = self._frames(A, "a", T) if A is not None else np.zeros_like(Q)
         m = self.model
         Qp = np.tile(pin.neutral(m), (T, 1))
         Vp = np.zeros((T, m.nv))

@@ -18,15 +18,16 @@ from exo_pin.errors import OsimModelError
 from exo_pin.human.osim_functions import Constant, OsimFunction, Polynomial, floats, parse_function
 from exo_pin.human.osim_ignored import flag, ignored_elements, objects
 
-JOINT_TYPES = (
-    "WeldJoint",
-    "PinJoint",
-    "SliderJoint",
-    "UniversalJoint",
-    "BallJoint",
-    "FreeJoint",
-    "CustomJoint",
-)
+# The motion types of the coordinates of the joints with a fixed set of dofs.
+FIXED_MOTIONS = {
+    "PinJoint": ("rotational",),
+    "SliderJoint": ("translational",),
+    "UniversalJoint": ("rotational", "rotational"),
+    "BallJoint": ("rotational",) * 3,
+    "FreeJoint": ("rotational",) * 3 + ("translational",) * 3,
+    "WeldJoint": (),
+}
+JOINT_TYPES = (*FIXED_MOTIONS, "CustomJoint")
 
 
 @dataclass(frozen=True)
@@ -200,16 +201,6 @@ def _motion_type(coord: str, axes: tuple[TransformAxis, ...]) -> str:
         elif not mt:
             mt = "coupled"
     return mt or "coupled"
-
-
-FIXED_MOTIONS = {
-    "PinJoint": ("rotational",),
-    "SliderJoint": ("translational",),
-    "UniversalJoint": ("rotational", "rotational"),
-    "BallJoint": ("rotational",) * 3,
-    "FreeJoint": ("rotational",) * 3 + ("translational",) * 3,
-    "WeldJoint": (),
-}
 
 
 def _resolve(owner: str, ref: str) -> str:
