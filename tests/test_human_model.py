@@ -148,6 +148,14 @@ def test_body_poses_equal_opensims(ref: Reference, rng: np.random.Generator) -> 
     assert worst_p <= 1e-9
     assert worst_r <= 1e-9
     assert set(poses) == {b.getName() for b in bodies} | {"ground"}
+    # the trajectory form gives the same poses frame by frame
+    Q = np.array([ref.random_q(rng) for _ in range(5)])
+    traj = ref.hm.body_poses(Q, ["calcn_r", "torso"])
+    for t, q in enumerate(Q):
+        for b, (R, p) in traj.items():
+            X = ref.hm.body_placements(q)[b]
+            assert np.abs(R[t] - X.rotation).max() < 1e-15
+            assert np.abs(p[t] - X.translation).max() < 1e-15
 
 
 def test_mass_matrix_equals_opensims(ref: Reference, rng: np.random.Generator) -> None:

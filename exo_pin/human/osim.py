@@ -175,6 +175,24 @@ class HumanModel:
         pin.framesForwardKinematics(self.model, self.data, qp)
         return {b: self.data.oMf[f].copy() for b, f in self.body_frame.items()}
 
+    def body_poses(
+        self, Q: np.ndarray, bodies: Sequence[str]
+    ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Over T frames, the pose in ground of each of ``bodies``: (R (T, 3, 3), p (T, 3))."""
+        unknown = [b for b in bodies if b not in self.body_frame]
+        if unknown:
+            raise ParameterError(f"{self.path.name} has no bodies {unknown}")
+        Qp = self.pin_states(Q)[0]
+        m, d = self.model, self.data
+        out = {b: (np.empty((len(Qp), 3, 3)), np.empty((len(Qp), 3))) for b in bodies}
+        for t, qp in enumerate(Qp):
+            pin.forwardKinematics(m, d, qp)
+            for b in bodies:
+                fid = self.body_frame[b]
+                X = pin.updateFramePlacement(m, d, fid)
+                out[b][0][t], out[b][1][t] = X.rotation, X.translation
+        return out
+
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """The (n, n) mass matrix in OpenSim's coordinates, Jᵀ M_pin J."""
         qp, _, _, J = self.pin_state(q)
