@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import BSpline, make_interp_spline
-from scipy.signal import lfilter, lfiltic
+from scipy.signal import lfilter
 
 from ..errors import MotionFileError
 
@@ -99,11 +99,15 @@ def butterworth3(dt: float, fc_hz: float) -> tuple[np.ndarray, np.ndarray, float
 
 def _one_pass(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     # OpenSim copies the first samples (its loop then overwrites sample 3), so y[0:3] = x[0:3]
-    # and the recursion runs from i = 3 on: an IIR filter whose initial state is those samples.
+    # and the recursion runs from i = 3 on: an IIR filter whose initial state holds those
+    # samples (scipy's lfiltic, written out for all columns at once).
     y = np.empty_like(x)
     y[:3] = x[:3]
     if x.shape[0] > 3:
-        zi = np.stack([lfiltic(a, b, y[2::-1, j], x[2::-1, j]) for j in range(x.shape[1])], axis=1)
+        past_x, past_y = x[2::-1], y[2::-1]  # most recent first
+        zi = np.empty((3, x.shape[1]))
+        for m in range(3):
+            zi[m] = a[m + 1 :] @ past_x[: 3 - m] - b[m + 1 :] @ past_y[: 3 - m]
         y[3:], _ = lfilter(a, b, x[3:], axis=0, zi=zi)
     return y
 

@@ -145,31 +145,12 @@ def read_storage(path: str | Path) -> Storage:
                 f"appears twice (columns {seen[label] + 1} and {j + 1}); each label must be unique",
             )
         seen[label] = j
-    rows: list[list[float]] = []
-    row_lines: list[int] = []
-    for i in range(label_at + 1, len(lines)):
-        if not lines[i].strip():
-            continue
-        cells = _split(lines[i])
-        if len(cells) != len(labels):
-            raise MotionFileError(
-                path,
-                f"line {i + 1}",
-                f"{len(cells)} cells where {len(labels)} were expected (one per column label)",
-            )
-        try:
-            rows.append([float(c) for c in cells])
-        except ValueError:
-            bad = next(j for j, c in enumerate(cells) if not _is_float(c))
-            raise MotionFileError(
-                path,
-                f"line {i + 1}, column '{labels[bad]}'",
-                f"{cells[bad]!r} is not a number",
-            ) from None
-        row_lines.append(i + 1)
-    if not rows:
+    row_lines = [i + 1 for i in range(label_at + 1, len(lines)) if lines[i].strip()]
+    if not row_lines:
         raise MotionFileError(path, "data", "no data rows after the column labels")
-    table = np.array(rows, dtype=float)
+    table = _fast_table([lines[i - 1] for i in row_lines], len(labels))
+    if table is None:  # something is wrong: find it cell by cell, for a precise message
+        table = _slow_table(path, lines, row_lines, labels)
     bad_rows, bad_cols = np.nonzero(~np.isfinite(table))
     if bad_rows.size:
         r, c = int(bad_rows[0]), int(bad_cols[0])
@@ -200,6 +181,38 @@ def read_storage(path: str | Path) -> Storage:
         data=np.ascontiguousarray(table[:, 1:]),
         in_degrees=in_degrees,
     )
+
+
+def _fast_table(rows: list[str], width: int) -> np.ndarray | None:
+    """All rows as one (N, width) array when every row has ``width`` numbers; else None."""
+    if any(len(r.split()) != width for r in rows):
+        return None
+    try:
+        return np.array(" ".join(rows).split(), dtype=float).reshape(len(rows), width)
+    except ValueError:
+        return None
+
+
+def _slow_table(
+    path: Path, lines: list[str], row_lines: list[int], labels: list[str]
+) -> np.ndarray:
+    """Parse row by row, raising at the first row or cell that is wrong."""
+    rows = []
+    for number in row_lines:
+        cells = _split(lines[number - 1])
+        if len(cells) != len(labels):
+            raise MotionFileError(
+                path,
+                f"line {number}",
+                f"{len(cells)} cells where {len(labels)} were expected (one per column label)",
+            )
+        bad = next((j for j, c in enumerate(cells) if not _is_float(c)), None)
+        if bad is not None:
+            raise MotionFileError(
+                path, f"line {number}, column '{labels[bad]}'", f"{cells[bad]!r} is not a number"
+            )
+        rows.append([float(c) for c in cells])
+    return np.array(rows, dtype=float)
 
 
 def _is_float(text: str) -> bool:
