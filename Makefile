@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup test lint format bench torques workspace gait optimise view urdf clean
+.PHONY: setup test lint format bench torques workspace gait optimise view urdf id clean
 
 setup: $(STAMP)
 
@@ -46,6 +46,9 @@ view: setup
 
 urdf: setup
 	$(VENV)/bin/exo-pin urdf
+
+id: setup
+	$(VENV)/bin/exo-pin id --setup ../shared/data/opensim/Gait10dof18musc/ID/walk_Setup_ID.xml --out results/id
 
 clean:
 	rm -rf results .pytest_cache

@@ -56,6 +56,7 @@ def run() -> list[Row]:
         print("(bench_human skipped: the opensim wheel is not installed)")
         return []
     osim.Logger.setLevelString("error")
+    osim.Logger.removeFileSink()  # no opensim.log in the working folder
     out = Path(tempfile.mkdtemp(prefix="exo_pin_bench_id_"))
 
     def exo_pin_whole() -> None:

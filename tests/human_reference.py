@@ -36,6 +36,7 @@ def opensim():
     """The ``opensim`` module (test-only), quiet; skips when absent."""
     osim = pytest.importorskip("opensim")
     osim.Logger.setLevelString("error")
+    osim.Logger.removeFileSink()  # no opensim.log in the working folder
     return osim
 
 

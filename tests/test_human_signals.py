@@ -42,6 +42,7 @@ def motion(name: str) -> Path:
 def osim():
     osim = pytest.importorskip("opensim")
     osim.Logger.setLevelString("error")
+    osim.Logger.removeFileSink()  # no opensim.log in the working folder
     return osim
 
 
