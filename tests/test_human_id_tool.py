@@ -75,6 +75,14 @@ VARIATIONS = {
     "trimmed 0.53-1.91 s": {"start": 0.53, "end": 1.91},
     "cutoff 3 Hz": {"lowpass_hz": 3.0},
     "no filter": {"lowpass_hz": -1.0},
+    "forces at the body origins, no torques": {
+        "changes": {
+            "<point_identifier>ground_force_p</point_identifier>": "<point_identifier />",
+            "<point_identifier>1_ground_force_p</point_identifier>": "<point_identifier />",
+            "<torque_identifier>ground_torque_</torque_identifier>": "<torque_identifier />",
+            "<torque_identifier>1_ground_torque_</torque_identifier>": "<torque_identifier />",
+        }
+    },
     "loads expressed in bodies": {
         "changes": {
             "<force_expressed_in_body>ground": "<force_expressed_in_body>tibia_r",

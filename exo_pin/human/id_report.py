@@ -123,6 +123,15 @@ def _cycle(result: InverseDynamicsResult, side: str) -> tuple[float, float, str]
     return t0, t1, "time range"
 
 
+def _x_label(result: InverseDynamicsResult, basis: set[str]) -> str:
+    if basis == {"gait cycle"}:
+        return "gait cycle [%] (heel strike to heel strike)"
+    span = f"{result.times[0]:.2f}–{result.times[-1]:.2f} s"
+    if basis == {"time range"}:
+        return f"% of {span} (no full gait cycle in the frames)"
+    return f"gait cycle, or % of {span} where no full cycle [%]"
+
+
 def moments_figure(result: InverseDynamicsResult) -> Figure:
     """Sagittal hip, knee and ankle moments of both legs against the gait cycle (%).
 
@@ -152,7 +161,7 @@ def moments_figure(result: InverseDynamicsResult) -> Figure:
         ax.axhline(0.0, color="0.6", lw=0.6)
         ax.set_title(f"{joint} ({stem}_r / _l)")
         ax.set_xlim(0, 100)
-        ax.set_xlabel("gait cycle [%]" if basis == {"gait cycle"} else "cycle / time range [%]")
+        ax.set_xlabel(_x_label(result, basis))
         ax.set_ylabel("moment [N·m]")
         ax.legend(loc="best", fontsize=8)
     fig.suptitle(f"inverse dynamics of {result.model_name} (stance shaded)")
