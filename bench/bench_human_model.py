@@ -8,7 +8,10 @@
 
 from __future__ import annotations
 
-import time
+import importlib.util
+import subprocess
+import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -40,28 +43,49 @@ def _states(hm: HumanModel) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
     return Q, V, A, loads
 
 
+OPENSIM_TIMING = """
+import sys, time
+import numpy as np
+import opensim as osim
+osim.Logger.setLevelString("error")
+data = np.load(sys.argv[2])
+model = osim.Model(sys.argv[1])
+state = model.initSystem()
+for muscle in model.getMuscles():
+    muscle.setAppliesForce(state, False)
+coords = [model.getCoordinateSet().get(str(n)) for n in data["names"]]
+solver = osim.InverseDynamicsSolver(model)
+t0 = time.perf_counter()
+for q, v, a in zip(data["Q"], data["V"], data["A"]):
+    for i, c in enumerate(coords):
+        c.setValue(state, float(q[i]), False)
+        c.setSpeedValue(state, float(v[i]))
+    udot = osim.Vector(len(a), 0.0)
+    for i, x in enumerate(a):
+        udot.set(i, float(x))
+    solver.solve(state, udot)
+print(len(data["Q"]) / (time.perf_counter() - t0))
+"""
+
+
 def _opensim_rate(hm: HumanModel, Q: np.ndarray, V: np.ndarray, A: np.ndarray) -> float | None:
-    try:
-        import opensim as osim
-    except ImportError:
+    """OpenSim's frames/s at the same states, in its own process (its libcasadi clashes with
+    the casadi wheel's); None without the opensim wheel."""
+    if importlib.util.find_spec("opensim") is None:
         return None
-    osim.Logger.setLevelString("error")
-    model = osim.Model(str(MODEL))
-    state = model.initSystem()
-    for muscle in model.getMuscles():
-        muscle.setAppliesForce(state, False)
-    coords = [model.getCoordinateSet().get(c.name) for c in hm.coordinates]
-    solver = osim.InverseDynamicsSolver(model)
-    t0 = time.perf_counter()
-    for q, v, a in zip(Q, V, A, strict=True):
-        for i, c in enumerate(coords):
-            c.setValue(state, float(q[i]), False)
-            c.setSpeedValue(state, float(v[i]))
-        udot = osim.Vector(len(a), 0.0)
-        for i, x in enumerate(a):
-            udot.set(i, float(x))
-        solver.solve(state, udot)
-    return FRAMES / (time.perf_counter() - t0)
+    with tempfile.TemporaryDirectory() as tmp:
+        states = Path(tmp) / "states.npz"
+        np.savez(states, Q=Q, V=V, A=A, names=[c.name for c in hm.coordinates])
+        done = subprocess.run(
+            [sys.executable, "-c", OPENSIM_TIMING, str(MODEL), str(states)],
+            capture_output=True,
+            text=True,
+            cwd=tmp,
+            timeout=300,
+        )
+    if done.returncode != 0:
+        raise RuntimeError(f"timing OpenSim failed: {done.stderr}")
+    return float(done.stdout.split()[-1])
 
 
 def run() -> list[Row]:

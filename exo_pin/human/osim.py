@@ -5,6 +5,16 @@
 OpenSim's coordinates, speeds and generalized forces, in OpenSim's multibody-tree order (the order
 of the columns the InverseDynamicsTool writes). The coupling map ``q_pin = f(q)`` gives
 ``v_pin = J v`` and ``a_pin = J a + J̇ v``; generalized forces come back as ``τ = Jᵀ τ_pin``.
+
+Supported: ``Ground``, ``Body``, ``PhysicalOffsetFrame`` (in joints, bodies, ground or the
+ComponentSet; chains of them), ``WeldJoint``, ``PinJoint``, ``SliderJoint``, ``UniversalJoint``,
+``BallJoint``, ``FreeJoint``, ``CustomJoint`` (any axes, one coordinate per TransformAxis), the
+functions ``Constant``, ``LinearFunction``, ``PolynomialFunction``, ``SimmSpline``,
+``NaturalCubicSpline`` (= SimmSpline in OpenSim 4), ``PiecewiseLinearFunction``,
+``MultiplierFunction``, and ``CoordinateCouplerConstraint`` (read, exposed as ``couplers``; ID
+ignores constraints as OpenSim does). Forces must be excluded as the ID tool would (``exclude``).
+Not supported (clear errors): reversed joints, closed loops, other joint, function, constraint,
+force or component types, OpenSim 3 files.
 """
 
 from __future__ import annotations
@@ -287,7 +297,7 @@ def load_osim(path: str | Path, exclude: Sequence[str] = ("Muscles",)) -> HumanM
     Raises:
         OsimModelError: unreadable file, OpenSim 3 file, unknown or unsupported element.
     """
-    doc = read_osim(path, tuple(exclude))
+    doc = read_osim(path, (exclude,) if isinstance(exclude, str) else tuple(exclude))
     built: BuiltModel = build_model(doc)
     return HumanModel(
         path=doc.path,
