@@ -1,10 +1,11 @@
 """The whole ID tool against OpenSim's InverseDynamicsTool, its variations, bad inputs, the CLI.
 
-OpenSim (``opensim`` 4.6, test-only) is re-run on the same setup with results in a temporary
-folder, and also on variations: loads on the left foot only, a trimmed time range, another
-cutoff, no filter, loads expressed in bodies. Every output column must agree within 1e-5 of its
-peak (the issue asks 0.5 %; measured: ~1e-9 against a re-run, ~2e-6 against the stored files,
-whose 8 printed decimals dominate).
+OpenSim (``opensim`` 4.6, test-only, in a separate process: see ``human_opensim_worker``) is
+re-run on the same setup with results in a temporary folder, and also on variations: loads on
+the left foot only, a trimmed time range, another cutoff, no filter, loads expressed in bodies,
+forces at the body origins. Every output column must agree within 1e-5 of its peak (the issue
+asks 0.5 %; measured: ~1e-9 against a re-run, ~2e-6 against the stored files, whose 8 printed
+decimals dominate).
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ from exo_pin.human.id_tool import run_inverse_dynamics
 from exo_pin.human.osim import load_osim
 from exo_pin.human.storage import read_storage
 
-from .human_reference import G10, SETUPS, STORED, opensim, run_opensim_id, shared, worst_column
+from .human_opensim_worker import ask
+from .human_reference import G10, SETUPS, STORED, shared, worst_column
 
 TOL = 1e-5  # of each column's peak
 GRF_XML = G10 / "ExperimentalData" / "subject01_walk_grf.xml"
@@ -37,10 +39,10 @@ def g10():
 
 
 @pytest.mark.parametrize("name", sorted(SETUPS))
-def test_the_tool_equals_opensim_on_the_shared_setups(name: str, tmp_path: Path) -> None:
+def test_the_tool_equals_opensim_on_the_shared_setups(name: str, opensim_runs) -> None:
     setup = shared(SETUPS[name])
     result = run_inverse_dynamics(read_setup(setup))
-    labels, times, data = run_opensim_id(setup, tmp_path)
+    labels, times, data = opensim_runs[name][1]
     assert result.labels == labels  # OpenSim's order: multibody-tree order
     col, rel = worst_column(result, labels, times, data)
     assert rel < TOL, f"{name}: worst column {col}: {rel:.3g} of its peak against OpenSim"
@@ -49,7 +51,7 @@ def test_the_tool_equals_opensim_on_the_shared_setups(name: str, tmp_path: Path)
     assert rel < TOL, f"{name}: worst column {col}: {rel:.3g} of its peak against the stored file"
 
 
-def _loads_variant(tmp_path: Path, keep: str | None = None, **changes: str) -> Path:
+def _loads_variant(folder: Path, keep: str | None = None, **changes: str) -> Path:
     """The Gait10dof18musc GRF xml with only the ExternalForce ``keep``, or other changes."""
     text = shared(GRF_XML).read_text()
     if keep is not None:
@@ -65,7 +67,7 @@ def _loads_variant(tmp_path: Path, keep: str | None = None, **changes: str) -> P
         "<datafile>subject01_walk_grf.mot</datafile>",
         f"<datafile>{(GRF_XML.parent / 'subject01_walk_grf.mot').resolve()}</datafile>",
     )
-    path = tmp_path / "loads.xml"
+    path = folder / "loads.xml"
     path.write_text(text)
     return path
 
@@ -92,27 +94,50 @@ VARIATIONS = {
 }
 
 
-@pytest.mark.parametrize("case", sorted(VARIATIONS))
-def test_variations_equal_opensim(case: str, tmp_path: Path, g10) -> None:
+def _variant(case: str, folder: Path):
+    """exo-pin's setup of a variation and the options that make OpenSim run the same."""
     v = VARIATIONS[case]
-    setup = read_setup(shared(SETUPS["Gait10dof18musc"]))
-    loads = None
+    setup = read_setup(SETUPS["Gait10dof18musc"])
+    options = {k: v.get(k) for k in ("lowpass_hz", "start", "end")}
     if "keep" in v or "changes" in v:
-        loads = _loads_variant(tmp_path, v.get("keep"), **v.get("changes", {}))
-        setup = dataclasses.replace(setup, external_loads_file=loads)
+        folder.mkdir(parents=True, exist_ok=True)
+        options["external_loads"] = _loads_variant(folder, v.get("keep"), **v.get("changes", {}))
+        setup = dataclasses.replace(setup, external_loads_file=options["external_loads"])
     if "lowpass_hz" in v:
         setup = dataclasses.replace(setup, lowpass_hz=v["lowpass_hz"])
     if "start" in v:
         setup = dataclasses.replace(setup, time_range=(v["start"], v["end"]))
+    return setup, options
+
+
+@pytest.fixture(scope="module")
+def opensim_runs(tmp_path_factory) -> dict[str, tuple[object, object]]:
+    """Every OpenSim run of this module in one worker: key → (exo-pin setup or None, reply)."""
+    base = tmp_path_factory.mktemp("osim_id")
+    plans: dict[str, tuple[object, Path, dict[str, object]]] = {}
+    for name, path in SETUPS.items():
+        if path.exists():
+            plans[name] = (None, path, {})
+    if SETUPS["Gait10dof18musc"].exists():
+        for i, case in enumerate(sorted(VARIATIONS)):
+            setup, options = _variant(case, base / f"case{i}")
+            plans[case] = (setup, SETUPS["Gait10dof18musc"], options)
+    tasks = []
+    for i, (_, path, options) in enumerate(plans.values()):
+        out = base / f"out{i}"
+        out.mkdir()
+        tasks.append(("id", str(path), str(out), options))
+    replies = ask(tasks, base) if tasks else []
+    return {
+        key: (plan[0], reply) for (key, plan), reply in zip(plans.items(), replies, strict=True)
+    }
+
+
+@pytest.mark.parametrize("case", sorted(VARIATIONS))
+def test_variations_equal_opensim(case: str, opensim_runs, g10) -> None:
+    shared(SETUPS["Gait10dof18musc"])
+    setup, (labels, times, data) = opensim_runs[case]
     result = run_inverse_dynamics(setup, g10)
-    labels, times, data = run_opensim_id(
-        SETUPS["Gait10dof18musc"],
-        tmp_path,
-        lowpass_hz=v.get("lowpass_hz"),
-        start=v.get("start"),
-        end=v.get("end"),
-        external_loads=loads,
-    )
     col, rel = worst_column(result, labels, times, data)
     assert rel < TOL, f"{case}: worst column {col}: {rel:.3g} of its peak"
 
@@ -252,11 +277,11 @@ def test_exo_pin_id_writes_opensim_readable_results(tmp_path: Path, capsys) -> N
     for name in ("inverse_dynamics.sto", "summary.json", "id_moments.png"):
         assert (out / name).is_file() and f"wrote {out / name}" in printed.out
     assert "[3/4] inverse dynamics" in printed.err
-    osim = opensim()
-    st = osim.Storage(str(out / "inverse_dynamics.sto"))
-    labels = [st.getColumnLabels().get(i) for i in range(st.getColumnLabels().getSize())]
+    ours = read_storage(out / "inverse_dynamics.sto")
     ref = read_storage(shared(STORED["Gait10dof18musc"]))
-    assert sorted(labels[1:]) == sorted(ref.labels) and st.getSize() == ref.time.size
+    assert sorted(ours.labels) == sorted(ref.labels) and ours.time.size == ref.time.size
+    ((times, data),) = ask([("storage", str(out / "inverse_dynamics.sto"), False, None)], tmp_path)
+    assert np.array_equal(times, ours.time) and np.array_equal(data, ours.data)  # OpenSim reads it
     # a second run replaces exo-pin's own files; a foreign file is kept unless --force
     assert main(["id", "--setup", str(setup), "--out", str(out)]) == 0
     (out / "summary.json").write_text("{}\n")

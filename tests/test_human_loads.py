@@ -16,7 +16,8 @@ from exo_pin.human.external_loads import (
 )
 from exo_pin.human.gait_events import foot_events
 
-from .human_reference import G10, G2354, opensim, shared
+from .human_opensim_worker import ask
+from .human_reference import G10, G2354, shared
 
 XMLS = {
     "Gait10dof18musc": (
@@ -29,27 +30,17 @@ GRF_MOT = G10 / "ExperimentalData" / "subject01_walk_grf.mot"
 
 
 @pytest.mark.parametrize("name", sorted(XMLS))
-def test_force_point_torque_functions_equal_opensim(name: str) -> None:
+def test_force_point_torque_functions_equal_opensim(name: str, tmp_path: Path) -> None:
     """ExternalForce.get{Force,Point,Torque}AtTime after initSystem, in and beyond the data."""
-    osim = opensim()
     model_path, xml = (shared(p) for p in XMLS[name])
     loads = read_external_loads(xml)
-    model = osim.Model(str(model_path))
-    ext = osim.ExternalLoads(str(xml), True)
-    model.addModelComponent(ext)
-    model.initSystem()
     t0, t1 = loads.time_range()
     times = np.concatenate([np.linspace(t0, t1, 613), [t0 - 0.002, t1 + 0.003]])
+    (reply,) = ask([("forces", str(model_path), str(xml), times)], tmp_path)
     worst = 0.0
-    for i, sampled in enumerate(loads.sample(times)):
-        ef = osim.ExternalForce.safeDownCast(ext.get(i))
-        assert ef.getName() == sampled.spec.name
-        for getter, mine in (
-            (ef.getForceAtTime, sampled.force),
-            (ef.getPointAtTime, sampled.point),
-            (ef.getTorqueAtTime, sampled.torque),
-        ):
-            ref = np.array([[getter(float(t)).get(k) for k in range(3)] for t in times])
+    for sampled, (ref_name, *refs) in zip(loads.sample(times), reply, strict=True):
+        assert ref_name == sampled.spec.name
+        for mine, ref in zip((sampled.force, sampled.point, sampled.torque), refs, strict=True):
             worst = max(worst, float(np.abs(mine - ref).max() / max(np.abs(ref).max(), 1e-9)))
     assert worst < 1e-9, f"worst relative disagreement {worst:.3g}"
 

@@ -23,6 +23,7 @@ from exo_pin.human.filtering import (
 from exo_pin.human.storage import read_storage, write_storage
 
 from .conftest import SHARED
+from .human_opensim_worker import ask
 
 OPENSIM = SHARED / "data" / "opensim"
 MOTIONS = {
@@ -38,25 +39,33 @@ def motion(name: str) -> Path:
     return path
 
 
+FILTERS = (6.0, 3.0, 40.0)  # 40 Hz exceeds fs/2 = 30 Hz: OpenSim clamps to 0.49 fs
+
+
+def spline_points(times: np.ndarray) -> np.ndarray:
+    """Where the splines are compared: knots, mid-knots and one point before the first knot."""
+    return np.concatenate([times[::3], 0.5 * (times[1:] + times[:-1])[::3], [times[0] - 0.01]])
+
+
 @pytest.fixture(scope="module")
-def osim():
-    osim = pytest.importorskip("opensim")
-    osim.Logger.setLevelString("error")
-    osim.Logger.removeFileSink()  # no opensim.log in the working folder
-    return osim
-
-
-def osim_columns(osim, storage) -> tuple[np.ndarray, np.ndarray]:
-    """(times, data) of an ``osim.Storage``."""
-    t = osim.ArrayDouble()
-    storage.getTimeColumn(t)
-    times = np.array([t.get(i) for i in range(t.getSize())])
-    cols = []
-    for j in range(storage.getColumnLabels().getSize() - 1):
-        c = osim.ArrayDouble()
-        storage.getDataColumn(j, c)
-        cols.append([c.get(i) for i in range(c.getSize())])
-    return times, np.array(cols).T
+def osim(tmp_path_factory) -> dict[str, dict[object, object]]:
+    """OpenSim's storages, pads, filters and splines of both motions (one worker run)."""
+    names = [n for n in sorted(MOTIONS) if MOTIONS[n].exists()]
+    tasks: list[tuple[object, ...]] = []
+    for n in names:
+        path = str(MOTIONS[n])
+        tasks += [("storage", path, False, None), ("storage", path, True, None)]
+        tasks += [("storage", path, True, fc) for fc in FILTERS]
+        st = read_storage(path)
+        t, _ = filter_coordinates(st.time, st.data, 6.0)
+        tasks.append(("splines", path, 6.0, spline_points(t)))
+    replies = iter(ask(tasks, tmp_path_factory.mktemp("osim_signals")) if tasks else [])
+    out: dict[str, dict[object, object]] = {}
+    for n in names:
+        out[n] = {"read": next(replies), "pad": next(replies)}
+        out[n].update({fc: next(replies) for fc in FILTERS})
+        out[n]["splines"] = next(replies)
+    return out
 
 
 def rel_error(mine: np.ndarray, ref: np.ndarray) -> float:
@@ -72,20 +81,20 @@ def rel_error(mine: np.ndarray, ref: np.ndarray) -> float:
 def test_storage_reads_what_opensim_reads(osim, name: str) -> None:
     path = motion(name)
     st = read_storage(path)
-    times, data = osim_columns(osim, osim.Storage(str(path)))
+    times, data = osim[name]["read"]
     assert st.in_degrees
     assert np.array_equal(st.time, times)
     assert np.array_equal(st.data, data)
 
 
-def test_written_storage_round_trips_through_opensim(osim, tmp_path: Path, rng) -> None:
+def test_written_storage_round_trips_through_opensim(tmp_path: Path, rng) -> None:
     t = np.cumsum(rng.uniform(0.005, 0.02, 40))
     data = rng.normal(scale=50.0, size=(40, 3))
     path = write_storage(tmp_path / "x.sto", "Test", ["a_moment", "b_force", "c"], t, data)
     back = read_storage(path)
     assert back.labels == ("a_moment", "b_force", "c")
     assert np.allclose(back.data, data, atol=5e-9) and np.allclose(back.time, t, atol=5e-9)
-    times, od = osim_columns(osim, osim.Storage(str(path)))
+    ((times, od),) = ask([("storage", str(path), False, None)], tmp_path)
     assert np.array_equal(times, back.time) and np.array_equal(od, back.data)
 
 
@@ -138,9 +147,7 @@ def test_missing_endheader_is_refused(tmp_path: Path) -> None:
 def test_pad_equals_opensim(osim, name: str) -> None:
     path = motion(name)
     st = read_storage(path)
-    ref = osim.Storage(str(path))
-    ref.pad(ref.getSize() // 2)
-    times, data = osim_columns(osim, ref)
+    times, data = osim[name]["pad"]
     half = st.time.size // 2
     assert np.array_equal(pad(st.time, half), times)
     assert np.array_equal(pad(st.data, half), data)
@@ -157,15 +164,12 @@ def test_pad_reflects_and_negates_even_beyond_the_signal() -> None:
 
 
 @pytest.mark.parametrize("name", sorted(MOTIONS))
-@pytest.mark.parametrize("fc", [6.0, 3.0, 40.0])
+@pytest.mark.parametrize("fc", FILTERS)
 def test_pad_and_lowpass_equal_opensim(osim, name: str, fc: float) -> None:
     """Both motions' times are not exactly uniform: this also pins the resampling step."""
     path = motion(name)
     st = read_storage(path)
-    ref = osim.Storage(str(path))
-    ref.pad(ref.getSize() // 2)
-    ref.lowpassIIR(fc)  # 40 Hz exceeds fs/2 = 30 Hz: OpenSim clamps to 0.49 fs
-    times, data = osim_columns(osim, ref)
+    times, data = osim[name][fc]
     t, v = filter_coordinates(st.time, st.data, fc)
     assert np.array_equal(t, times)
     assert rel_error(v, data) < 1e-10
@@ -196,28 +200,17 @@ def test_lowpass_refuses_what_opensim_would_skip() -> None:
 
 @pytest.mark.parametrize("name", sorted(MOTIONS))
 def test_quintic_splines_equal_opensim_gcvsplineset(osim, name: str) -> None:
-    path = motion(name)
-    ref = osim.Storage(str(path))
-    ref.pad(ref.getSize() // 2)
-    ref.lowpassIIR(6.0)
-    times, data = osim_columns(osim, ref)
-    splines = osim.GCVSplineSet(5, ref)
+    motion(name)
+    times, data, values, d1, d2 = osim[name]["splines"]
     mine = gcv_spline(times, data, 5)
-    x = np.concatenate([times[::3], 0.5 * (times[1:] + times[:-1])[::3], [times[0] - 0.01]])
+    x = spline_points(times)
     worst = []
     # Each error relative to the larger of that derivative's and the column's own peak (a
     # constant column has derivatives of pure round-off, which no relative error can bound).
-    for j in range(data.shape[1]):
-        sp = splines.get(j)
-        for order, deriv in ((0, None), (1, [0]), (2, [0, 0])):
-            if deriv is None:
-                ref_v = np.array([sp.calcValue(osim.Vector(1, float(xi))) for xi in x])
-            else:
-                d = osim.StdVectorInt(deriv)
-                ref_v = np.array([sp.calcDerivative(d, osim.Vector(1, float(xi))) for xi in x])
-            scale = max(np.abs(ref_v).max(), np.abs(data[:, j]).max(), 1e-12)
-            worst.append(float(np.abs(mine(x, order)[:, j] - ref_v).max() / scale))
-    assert max(worst) < 1e-8, f"worst relative disagreement {max(worst):.3g}"
+    for order, ref in ((0, values), (1, d1), (2, d2)):
+        scale = np.maximum(np.maximum(np.abs(ref).max(axis=0), np.abs(data).max(axis=0)), 1e-12)
+        worst.append(float((np.abs(mine(x, order) - ref).max(axis=0) / scale).max()))
+    assert max(worst) < 1e-8, f"worst relative disagreement {max(worst):.3g} (value, d1, d2)"
 
 
 def test_the_spline_is_the_natural_interpolating_one(rng) -> None:
