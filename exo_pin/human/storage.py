@@ -11,6 +11,7 @@ the labels, and ``%16.8f`` numbers separated by tabs.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -184,13 +185,26 @@ def read_storage(path: str | Path) -> Storage:
 
 
 def _fast_table(rows: list[str], width: int) -> np.ndarray | None:
-    """All rows as one (N, width) array when every row has ``width`` numbers; else None."""
-    if any(len(r.split()) != width for r in rows):
+    """All rows as one (N, width) array when every row has ``width`` numbers; else None.
+
+    Rows are counted by their separators (tabs, or whitespace runs) and the numbers parsed in
+    one C pass; any doubt (a row of another length, an empty cell, a non-number) returns None
+    and the caller parses cell by cell for a precise message.
+    """
+    if "\t" in rows[0]:
+        if any(r.rstrip().count("\t") != width - 1 for r in rows):
+            return None
+    elif any(len(r.split()) != width for r in rows):
         return None
     try:
-        return np.array(" ".join(rows).split(), dtype=float).reshape(len(rows), width)
-    except ValueError:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # older numpy warns where it stops at a non-number
+            flat = np.fromstring("\n".join(rows), dtype=float, sep=" ")
+    except ValueError:  # numpy 2 raises there
         return None
+    if flat.size != len(rows) * width:
+        return None
+    return flat.reshape(len(rows), width)
 
 
 def _slow_table(
