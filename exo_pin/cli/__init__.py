@@ -13,10 +13,11 @@ from collections.abc import Sequence
 
 from ..errors import ExoPinError, StrokeError
 from . import export, gait, optimise, torques, urdf, view, workspace
+from . import id as id_
 
 __all__ = ["build_parser", "main"]
 
-_COMMANDS = (urdf, workspace, gait, torques, optimise, export, view)
+_COMMANDS = (urdf, workspace, gait, torques, optimise, export, view, id_)
 
 
 def build_parser() -> argparse.ArgumentParser:
