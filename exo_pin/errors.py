@@ -76,3 +76,35 @@ class OptimisationError(ExoPinError):
         self.log = log
         text = message if not status else f"{message} (solver status: {status})"
         super().__init__(text)
+
+
+class MountError(ExoPinError):
+    """A mount file (how the device sits on the wearer) is wrong or does not fit the model.
+
+    Args:
+        path: the mount file (or the shipped default's name).
+        element: the section, key, body or coordinate at fault.
+        problem: what is wrong and what was expected.
+    """
+
+    hint = "fix the mount file (see exo_pin/wearer/mounts/default.toml for the expected shape)"
+
+    def __init__(self, path: object, element: str, problem: str) -> None:
+        self.path = str(path)
+        self.element = element
+        self.problem = problem
+        super().__init__(f"{self.path}: {element}: {problem}")
+
+
+class WearerError(ExoPinError):
+    """The device cannot follow the wearer's motion, or the wearer study's inputs disagree.
+
+    Args:
+        problem: what went wrong, with the time, the coordinates and the numbers.
+        hint: what the user can do about it.
+    """
+
+    def __init__(self, problem: str, hint: str = "") -> None:
+        self.problem = problem
+        self.hint = hint
+        super().__init__(problem)

@@ -1,0 +1,373 @@
+"""The exoskeleton mounted on the wearer: one Pinocchio model, human plus device, with its loops.
+
+The device's front chain (post, bracket, waist link, thigh, shank, foot) is strapped to the human
+segments: its links are rigid bodies fixed to the pelvis, femur, tibia and calcaneus (and the
+post to the trunk), so its joint angles are the wearer's. Its rear chain is passive: per side a
+strut hinged at ``O`` on the trunk (``phi``), a rear link (``beta``) and the CS (hinge ``beta1``,
+slide ``L``), all turning about the trunk's lateral axis. Two pins close each side: the rear
+link's end on the knee centre (a point of the femur) and the CS rod's end on ``A5`` of the tibia.
+The pins hold in the device's plane (the trunk's x–y plane through the hip centre): across it a
+pin has axial play, so the out-of-plane hip motion of a 3-D model is taken by the pins.
+
+Joint centres at the reference pose (every coordinate 0) place the device: the hip centre is the
+thigh body's origin, the knee centre the shank body's, the ankle centre the ``ankle_centre`` body's
+origin (the talus in OpenSim models) and the toe the toe body's origin.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from ..errors import MountError
+from ..mechanism.params import LegParams
+from .mount import Mount
+
+__all__ = ["DeviceLeg", "WearerModel", "build_wearer", "PASSIVE"]
+
+PASSIVE = ("rear_hip", "rear_knee", "cs_hinge", "cs_slide")
+"""The passive joints of one device leg, in their order in :attr:`DeviceLeg.v_idx`."""
+
+
+@dataclass(frozen=True)
+class DeviceLeg:
+    """One device leg on the wearer.
+
+    Attributes:
+        side: ``"r"`` or ``"l"``.
+        points_ref_m: the device's points at the reference pose, in ground [m]:
+            ``O, A1, A2, A3, A4, toe, A5``.
+        lengths_m: the lengths used, ``l_b, l1, l2, l3, l8`` (fitted or from the parameters).
+        wearer_lengths_m: the same lengths measured on the wearer.
+        misfit_m: distance of each device point from the wearer's joint centre [m]
+            (zero when the lengths are fitted).
+        v_idx, q_idx: indices of ``phi, beta, beta1, L`` in the combined model's ``v`` and ``q``.
+        frames: pin frame ids of the pins: ``knee_device, knee_body, cs_device, cs_body``.
+        L_ref_m: the CS length at the reference pose [m].
+        lengths: the rear chain's lengths ``l4, l5, l6, l7, a5`` [m].
+    """
+
+    side: str
+    points_ref_m: dict[str, NDArray[np.float64]]
+    lengths_m: dict[str, float]
+    wearer_lengths_m: dict[str, float]
+    misfit_m: dict[str, float]
+    v_idx: NDArray[np.intp]
+    q_idx: NDArray[np.intp]
+    frames: dict[str, int]
+    L_ref_m: float
+    lengths: dict[str, float]
+
+
+@dataclass(frozen=True, eq=False)
+class WearerModel:
+    """The human model with the device (and optionally the load) added.
+
+    Attributes:
+        human: the wearer (:class:`exo_pin.human.osim.HumanModel`).
+        mount: how the device is strapped on.
+        params: the device's parameters.
+        model: the combined ``pin.Model``: the human joints first (same indices as the human
+            model's), then each device leg's four passive joints.
+        added: the same tree holding only the added inertias (device and load): its root wrench
+            is what the ground must carry in addition to the measured reactions.
+        legs: the device legs by side (empty without a device).
+        base_frame: the frame of the trunk body (the device's plane turns with it).
+        load_kg: the carried load [kg].
+        device: whether the device is on (``False``: only the load is added).
+    """
+
+    human: object
+    mount: Mount
+    params: LegParams
+    model: pin.Model
+    added: pin.Model
+    legs: dict[str, DeviceLeg]
+    base_frame: int
+    load_kg: float
+    device: bool
+    nv_human: int
+    _data: dict[str, pin.Data] = field(default_factory=dict, repr=False)
+
+    @property
+    def passive_idx(self) -> NDArray[np.intp]:
+        """Indices of every passive joint (all legs) in ``v``."""
+        if not self.legs:
+            return np.zeros(0, dtype=np.intp)
+        return np.concatenate([leg.v_idx for leg in self.legs.values()])
+
+    @property
+    def added_mass_kg(self) -> float:
+        """Mass of everything added to the wearer (device legs and load) [kg]."""
+        return float(sum(i.mass for i in self.added.inertias))
+
+
+def _rod(mass: float, a: NDArray[np.float64], b: NDArray[np.float64]) -> pin.Inertia:
+    """A uniform slender rod of ``mass`` from ``a`` to ``b`` (in one frame)."""
+    d = b - a
+    length = float(np.linalg.norm(d))
+    if mass == 0.0 or length == 0.0:
+        return pin.Inertia(mass, 0.5 * (a + b), np.zeros((3, 3)))
+    u = d / length
+    inertia = mass * length**2 / 12.0 * (np.eye(3) - np.outer(u, u))
+    return pin.Inertia(mass, 0.5 * (a + b), inertia)
+
+
+def _rod_x(mass: float, x0: float, x1: float) -> pin.Inertia:
+    return _rod(mass, np.array([x0, 0.0, 0.0]), np.array([x1, 0.0, 0.0]))
+
+
+def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    return v / float(np.linalg.norm(v))
+
+
+def _attach(model: pin.Model, frame_id: int, inertia: pin.Inertia) -> None:
+    """Add ``inertia`` (given in the frame ``frame_id``) to that frame's joint."""
+    frame = model.frames[frame_id]
+    if inertia.mass == 0.0:
+        return
+    model.appendBodyToJoint(frame.parentJoint, inertia, frame.placement)
+
+
+def _local(oMf: pin.SE3, p_world: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.asarray(oMf.actInv(p_world), dtype=float)
+
+
+def build_wearer(
+    human: object,
+    mount: Mount,
+    params: LegParams,
+    *,
+    device: bool = True,
+    load_kg: float | None = None,
+    fit_lengths: bool = True,
+) -> WearerModel:
+    """Mount the device (and the load) on ``human``.
+
+    Args:
+        human: the wearer's :class:`~exo_pin.human.osim.HumanModel`.
+        mount: where the device and the load sit.
+        params: the device's lengths and masses; ``l_b, l1, l2, l3, l8`` are replaced by the
+            wearer's when ``fit_lengths``.
+        device: add the device (``False``: only the load, for the "no device, loaded" case).
+        load_kg: the carried load [kg]; ``None`` takes the mount's.
+        fit_lengths: fit the front chain's lengths to the wearer (else the parameters', with
+            the misfit reported).
+
+    Raises:
+        MountError: a body or coordinate of the mount is not in the model, or the rear chain
+            cannot be assembled at the reference pose.
+    """
+    hm = human
+    body_frame: dict[str, int] = hm.body_frame  # type: ignore[attr-defined]
+    names = {c.name for c in hm.coordinates}  # type: ignore[attr-defined]
+    mount.check_against(set(body_frame), names, str(hm.path))  # type: ignore[attr-defined]
+    load = mount.load_kg if load_kg is None else mount.with_load(load_kg).load_kg
+
+    model = pin.Model(hm.model)  # type: ignore[attr-defined]
+    nv_human = model.nv
+    # the "added" model: same tree, human inertias removed
+    added = pin.Model(model)
+    for j in range(added.njoints):
+        added.inertias[j] = pin.Inertia.Zero()
+
+    data = model.createData()
+    q0 = np.zeros(model.nq)  # replaced below
+    zero = np.zeros(len(hm.coordinates))  # type: ignore[attr-defined]
+    q_ref, _, _, _ = hm.pin_state_into(model, zero, zero, zero)  # type: ignore[attr-defined]
+    q0[:] = q_ref
+    pin.framesForwardKinematics(model, data, q0)
+
+    def world(body: str, p_local: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        oMf = data.oMf[body_frame[body]]
+        if p_local is None:
+            return np.asarray(oMf.translation, dtype=float).copy()
+        return np.asarray(oMf.act(p_local), dtype=float)
+
+    base = body_frame[mount.base_body]
+    oMbase = data.oMf[base]
+
+    def both(fid_body: str, inertia_world_pts: tuple[float, NDArray, NDArray]) -> None:
+        mass, a, b = inertia_world_pts
+        oMf = data.oMf[body_frame[fid_body]]
+        inertia = _rod(mass, _local(oMf, a), _local(oMf, b))
+        _attach(model, body_frame[fid_body], inertia)
+        _attach(added, body_frame[fid_body], inertia)
+
+    if load > 0.0:
+        p = np.array(mount.load_point_m)
+        inertia = pin.Inertia(load, p, np.zeros((3, 3)))
+        _attach(model, body_frame[mount.load_body], inertia)
+        _attach(added, body_frame[mount.load_body], inertia)
+
+    legs: dict[str, DeviceLeg] = {}
+    if device:
+        P = params
+        rear = {
+            "l4": P.l4_mm / 1000,
+            "l5": P.l5_mm / 1000,
+            "l6": P.l6_mm / 1000,
+            "l7": P.l7_mm / 1000,
+            "a5": P.a5_mm / 1000,
+        }
+        for side, sm in mount.sides.items():
+            hip = world(sm.thigh)
+            knee = world(sm.shank)
+            ankle = world(sm.ankle_centre)
+            toe = world(sm.toe)
+            # A1: the lumbar joint (the trunk's origin) in the side's plane; O behind it.
+            z_side = _local(oMbase, hip)[2]
+            A1w = world(mount.base_body, np.array([0.0, 0.0, z_side]))
+            Ow = world(mount.base_body, np.array([mount.O_m[0], mount.O_m[1], z_side]))
+            wearer = {
+                "l_b": float(np.linalg.norm(A1w - Ow)),
+                "l1": float(np.linalg.norm(hip - A1w)),
+                "l2": float(np.linalg.norm(knee - hip)),
+                "l3": float(np.linalg.norm(ankle - knee)),
+                "l8": float(np.linalg.norm(toe - ankle)),
+            }
+            if fit_lengths:
+                used = dict(wearer)
+                A1, A2, A3, A4, T, O = A1w, hip, knee, ankle, toe, Ow
+            else:
+                used = {
+                    "l_b": P.l_b_mm / 1000,
+                    "l1": P.l1_mm / 1000,
+                    "l2": P.l2_mm / 1000,
+                    "l3": P.l3_mm / 1000,
+                    "l8": P.l8_mm / 1000,
+                }
+                A2 = hip
+                A1 = A2 + used["l1"] * _unit(A1w - hip)
+                O = A1 + used["l_b"] * _unit(Ow - A1w)
+                A3 = A2 + used["l2"] * _unit(knee - hip)
+                A4 = A3 + used["l3"] * _unit(ankle - knee)
+                T = A4 + used["l8"] * _unit(toe - ankle)
+            misfit = {
+                "O": float(np.linalg.norm(O - Ow)),
+                "A1": float(np.linalg.norm(A1 - A1w)),
+                "A3": float(np.linalg.norm(A3 - knee)),
+                "A4": float(np.linalg.norm(A4 - ankle)),
+                "toe": float(np.linalg.norm(T - toe)),
+            }
+            A5 = A3 + rear["a5"] * _unit(A4 - A3)
+            # front chain: rods on the segments they are strapped to
+            both(mount.base_body, (P.m_b_kg, O, O))
+            both(mount.base_body, (P.m1_kg, O, A1))
+            both(mount.waist_body, (P.m2_kg, A1, A2))
+            both(sm.thigh, (P.m3_kg, A2, A3))
+            both(sm.shank, (P.m4_kg, A3, A4))
+            both(sm.foot, (P.m8_kg, A4, T))
+            v_idx, q_idx, frames, L_ref = _add_rear_chain(
+                model, added, data, side, sm, base, body_frame, O, A3, A5, rear, P
+            )
+            legs[side] = DeviceLeg(
+                side=side,
+                points_ref_m={"O": O, "A1": A1, "A2": A2, "A3": A3, "A4": A4, "toe": T, "A5": A5},
+                lengths_m=used,
+                wearer_lengths_m=wearer,
+                misfit_m=misfit,
+                v_idx=v_idx,
+                q_idx=q_idx,
+                frames=frames,
+                L_ref_m=L_ref,
+                lengths=rear,
+            )
+    return WearerModel(
+        human=hm,
+        mount=mount,
+        params=params,
+        model=model,
+        added=added,
+        legs=legs,
+        base_frame=base,
+        load_kg=load,
+        device=device,
+        nv_human=nv_human,
+    )
+
+
+def _add_rear_chain(
+    model: pin.Model,
+    added: pin.Model,
+    data: pin.Data,
+    side: str,
+    sm,  # noqa: ANN001
+    base: int,
+    body_frame: dict[str, int],
+    O: NDArray[np.float64],
+    A3: NDArray[np.float64],
+    A5: NDArray[np.float64],
+    rear: dict[str, float],
+    P: LegParams,
+) -> tuple[NDArray[np.intp], NDArray[np.intp], dict[str, int], float]:
+    """Add one side's strut, rear link and CS as joints of the trunk, and the two pin frames."""
+    oMbase = data.oMf[base]
+    bf = model.frames[base]
+    jMO = bf.placement * pin.SE3(np.eye(3), _local(oMbase, O))  # O in the trunk joint's frame
+    l4, l5, l6, l7 = rear["l4"], rear["l5"], rear["l6"], rear["l7"]
+    # the reference assembly, in the device plane (trunk x-y axes, origin O)
+    u3 = _local(oMbase, A3)[:2] - _local(oMbase, O)[:2]
+    u5 = _local(oMbase, A5)[:2] - _local(oMbase, O)[:2]
+    A6 = circle_branch(u3[None, :], l4, l5)
+    if A6 is None or not np.all(np.isfinite(A6)):
+        raise MountError(
+            "<mount>",
+            f"side {side}",
+            f"the rear chain cannot reach the knee at the reference pose: |O A3| = "
+            f"{np.linalg.norm(u3) * 1000:.1f} mm is outside [|l4 - l5|, l4 + l5] = "
+            f"[{abs(l4 - l5) * 1000:.1f}, {(l4 + l5) * 1000:.1f}] mm",
+        )
+    A6 = A6[0]
+    L_ref = float(np.linalg.norm(u5 - A6))
+
+    ids = []
+    pj = bf.parentJoint
+    for m in (model, added):
+        j_hip = m.addJoint(pj, pin.JointModelRZ(), jMO, f"{side}_rear_hip")
+        j_knee = m.addJoint(j_hip, pin.JointModelRZ(), pin.SE3(np.eye(3), np.array([l4, 0, 0])), f"{side}_rear_knee")
+        j_cs = m.addJoint(j_hip, pin.JointModelRZ(), pin.SE3(np.eye(3), np.array([l4, 0, 0])), f"{side}_cs_hinge")
+        j_sl = m.addJoint(j_cs, pin.JointModelPX(), pin.SE3.Identity(), f"{side}_cs_slide")
+        m.appendBodyToJoint(j_hip, _rod_x(P.m5_kg, 0.0, l4), pin.SE3.Identity())
+        m.appendBodyToJoint(j_knee, _rod_x(P.m6_kg, 0.0, l5), pin.SE3.Identity())
+        m.appendBodyToJoint(j_cs, _rod_x(P.m7_cylinder_kg, 0.0, l6), pin.SE3.Identity())
+        m.appendBodyToJoint(j_sl, _rod_x(P.m7_rod_kg, -l7, 0.0), pin.SE3.Identity())
+        for name, j in (("rear_hip", j_hip), ("rear_knee", j_knee), ("cs_hinge", j_cs), ("cs_slide", j_sl)):
+            m.addFrame(pin.Frame(f"{side}_{name}_body", j, pin.SE3.Identity(), pin.FrameType.BODY))
+        fk = m.addFrame(pin.Frame(f"{side}_knee_pin_device", j_knee, pin.SE3(np.eye(3), np.array([l5, 0, 0])), pin.FrameType.OP_FRAME))
+        fc = m.addFrame(pin.Frame(f"{side}_cs_pin_device", j_sl, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+        frames = {"knee_device": fk, "cs_device": fc}
+        for key, body, p in (("knee_body", sm.thigh, A3), ("cs_body", sm.shank, A5)):
+            f = m.frames[body_frame[body]]
+            p_local = _local(data.oMf[body_frame[body]], p)
+            placement = f.placement * pin.SE3(np.eye(3), p_local)
+            frames[key] = m.addFrame(pin.Frame(f"{side}_{key}_pin", f.parentJoint, placement, pin.FrameType.OP_FRAME))
+        js = (j_hip, j_knee, j_cs, j_sl)
+        ids.append(
+            (
+                np.array([m.joints[j].idx_v for j in js], dtype=np.intp),
+                np.array([m.joints[j].idx_q for j in js], dtype=np.intp),
+                frames,
+            )
+        )
+    return ids[0][0], ids[0][1], ids[0][2], L_ref
+
+
+def circle_branch(u3: NDArray[np.float64], l4: float, l5: float) -> NDArray[np.float64] | None:
+    """``A6`` on circles ``(0, l4)`` and ``(u3, l5)`` on the assembled branch (behind the knee).
+
+    ``u3`` has shape ``(n, 2)`` in the device plane (x forward, y up). Rows whose circles do not
+    meet are NaN. The branch is the study's (``x3·y6 − y3·x6 < 0`` with y up): ``A6`` behind
+    the line ``O A3``.
+    """
+    d = np.linalg.norm(u3, axis=1)
+    a = (l4**2 - l5**2 + d**2) / (2 * d)
+    h2 = l4**2 - a**2
+    with np.errstate(invalid="ignore"):
+        h = np.where(h2 >= 0.0, np.sqrt(np.maximum(h2, 0.0)), np.nan)
+    base = u3 * (a / d)[:, None]
+    perp = np.stack([-u3[:, 1], u3[:, 0]], axis=1) / d[:, None]
+    return base - h[:, None] * perp

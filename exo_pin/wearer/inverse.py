@@ -1,0 +1,103 @@
+"""The wearer's joint moments with the device on: closed-chain inverse dynamics on a moving base.
+
+With ``τ = rnea(q, v, a, f_ext)`` on the combined model (ground loads applied), the passive rows
+give the pin reactions and the wearer's coordinates take the rest:
+
+    τ_p − τ_spring,p = C_pᵀ·λ,         u = Jᵀ·(τ_h − C_hᵀ·λ),
+
+where ``C`` is the in-plane pin Jacobian (:mod:`exo_pin.wearer.motion`), ``J`` the human model's
+coupling Jacobian (``v_pin = J·v``) and ``τ_spring`` the CS force on its slide. Every human
+coordinate is actuated, the pelvis's included: its generalized forces are the residuals, as
+OpenSim reports them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from ..dynamics.spring import SpringLaw
+from .device import WearerModel
+from .motion import WearerMotion
+
+__all__ = ["WearerMoments", "external_forces", "wearer_moments"]
+
+
+@dataclass(frozen=True)
+class WearerMoments:
+    """The wearer's generalized forces over a motion, for one condition.
+
+    Attributes:
+        u: ``(T, n)`` generalized forces of the wearer's coordinates (OpenSim order) [N·m or N].
+        pin_forces: ``(T, 4·sides)`` the in-plane pin reactions λ (device plane axes, on the
+            device side) [N].
+        spring_force_N: ``{side: (T,)}`` the CS force (0 without a spring).
+    """
+
+    u: NDArray[np.float64]
+    pin_forces: NDArray[np.float64]
+    spring_force_N: dict[str, NDArray[np.float64]]
+
+
+def external_forces(
+    model: pin.Model, data: pin.Data, body_frame: dict[str, int], loads: Sequence[object]
+) -> pin.StdVec_Force:
+    """Point loads (force, point and torque in ground) as per-joint forces in joint frames.
+
+    Needs ``data.oMi`` at the current configuration.
+    """
+    fext = pin.StdVec_Force()
+    for _ in range(model.njoints):
+        fext.append(pin.Force.Zero())
+    for load in loads:
+        f = np.asarray(load.force, float)  # type: ignore[attr-defined]
+        p = np.asarray(load.point, float)  # type: ignore[attr-defined]
+        m = np.asarray(load.torque, float) + np.cross(p, f)  # type: ignore[attr-defined]
+        j = model.frames[body_frame[load.body]].parentJoint  # type: ignore[attr-defined]
+        fext[j] = fext[j] + data.oMi[j].actInv(pin.Force(f, m))
+    return fext
+
+
+def wearer_moments(
+    wm: WearerModel,
+    motion: WearerMotion,
+    loads: Sequence[Sequence[object]],
+    spring: dict[str, SpringLaw] | None = None,
+) -> WearerMoments:
+    """The wearer's generalized forces for every frame of ``motion``.
+
+    Args:
+        wm: the combined model.
+        motion: its motion (:func:`exo_pin.wearer.motion.follow`).
+        loads: per frame, the ground loads (PointLoads in ground) applied to the wearer.
+        spring: the CS spring law per side (``None``: no spring).
+    """
+    hm = wm.human
+    model = wm.model
+    data = model.createData()
+    T = len(motion.time_s)
+    n = len(hm.coordinates)  # type: ignore[attr-defined]
+    u = np.zeros((T, n))
+    pas = wm.passive_idx
+    lam_all = np.zeros((T, len(pas)))
+    F = {s: np.zeros(T) for s in wm.legs}
+    for i in range(T):
+        q, v, a = motion.q[i], motion.v[i], motion.a[i]
+        pin.forwardKinematics(model, data, q)
+        fext = external_forces(model, data, hm.body_frame, loads[i])  # type: ignore[attr-defined]
+        tau = np.array(pin.rnea(model, data, q, v, a, fext))
+        if len(pas):
+            for s, leg in wm.legs.items():
+                if spring is not None and s in spring:
+                    F[s][i] = float(spring[s].force(q[leg.q_idx[3]]))
+                    tau[leg.v_idx[3]] -= F[s][i]
+            C = motion.constraint_jacobians[i]
+            lam = np.linalg.solve(C[:, pas].T, tau[pas])
+            tau = tau - C.T @ lam
+            lam_all[i] = lam
+        u[i] = motion.coupling[i].T @ tau
+    return WearerMoments(u=u, pin_forces=lam_all, spring_force_N=F)

@@ -1,0 +1,149 @@
+"""The ground reactions the wearer needs once the device and the load are on.
+
+The measured reactions carry the wearer only. The added bodies (device and load) need the net
+wrench ``W = Σ (m·(a − g), ḣ)`` about the ground origin, the root wrench of the same tree holding
+only their inertias. It is shared between the feet in contact in proportion to their measured
+vertical force; each foot's reaction keeps its plate plane and gets a new centre of pressure and
+free moment, so that the foot's wrench grows by exactly its share: the pelvis residuals stay
+those of the unassisted wearer wherever a foot is on the ground.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from ..errors import WearerError
+from .device import WearerModel
+from .motion import WearerMotion
+
+__all__ = ["AugmentedLoads", "added_wrench", "augment"]
+
+CONTACT_N = 20.0
+"""A foot carries a share of the added wrench when its measured vertical force exceeds this [N]."""
+
+
+@dataclass(frozen=True)
+class AugmentedLoads:
+    """The ground loads with the added bodies carried.
+
+    Attributes:
+        loads: per frame, the loads (same bodies as measured; new force, COP and free moment).
+        added_wrench: ``(T, 6)`` the added bodies' wrench about the ground origin, force then
+            moment, in ground [N, N·m].
+        shares: ``{body: (T,)}`` each foot's share of it.
+        cop_shift_m: ``{body: (T,)}`` how far each foot's centre of pressure moved [m].
+        uncarried: frames where no foot was in contact (the added wrench is then not carried).
+    """
+
+    loads: list[list[object]]
+    added_wrench: NDArray[np.float64]
+    shares: dict[str, NDArray[np.float64]]
+    cop_shift_m: dict[str, NDArray[np.float64]]
+    uncarried: NDArray[np.intp]
+
+
+def added_wrench(wm: WearerModel, motion: WearerMotion) -> NDArray[np.float64]:
+    """``(T, 6)``: the wrench the ground must add to carry the device and the load."""
+    model = wm.added
+    data = model.createData()
+    roots = [j for j in range(1, model.njoints) if model.parents[j] == 0]
+    out = np.zeros((len(motion.time_s), 6))
+    for i in range(len(motion.time_s)):
+        pin.rnea(model, data, motion.q[i], motion.v[i], motion.a[i])
+        pin.forwardKinematics(model, data, motion.q[i])  # rnea leaves data.oMi as it was
+        w = pin.Force.Zero()
+        for j in roots:
+            w = w + data.oMi[j].act(data.f[j])
+        out[i, :3] = w.linear
+        out[i, 3:] = w.angular
+    return out
+
+
+def _vertical_axis(gravity: NDArray[np.float64]) -> int:
+    return int(np.argmax(np.abs(gravity)))
+
+
+def augment(
+    wm: WearerModel,
+    loads: Sequence[Sequence[object]],
+    wrench: NDArray[np.float64],
+    time_s: NDArray[np.float64] | None = None,
+) -> AugmentedLoads:
+    """Share ``wrench`` between the feet in contact and rebuild each foot's reaction.
+
+    The foot loads are those applied to the mount's foot bodies; other loads pass unchanged.
+    """
+    hm = wm.human
+    up = _vertical_axis(np.asarray(hm.gravity))  # type: ignore[attr-defined]
+    feet = {sm.foot for sm in wm.mount.sides.values()}
+    # every measured load on a foot body (a foot may carry several plates' loads)
+    T = len(loads)
+    bodies = sorted({ld.body for fr in loads for ld in fr if ld.body in feet})  # type: ignore[attr-defined]
+    shares = {b: np.zeros(T) for b in bodies}
+    shift = {b: np.zeros(T) for b in bodies}
+    new: list[list[object]] = []
+    uncarried = []
+    for i, frame in enumerate(loads):
+        vert = np.array(
+            [max(float(np.asarray(ld.force)[up]), 0.0) if ld.body in feet else 0.0 for ld in frame]  # type: ignore[attr-defined]
+        )
+        vert[vert < CONTACT_N] = 0.0
+        total = float(vert.sum())
+        W_f, W_m = wrench[i, :3], wrench[i, 3:]
+        if total == 0.0:
+            if np.any(wrench[i] != 0.0):
+                uncarried.append(i)
+            new.append(list(frame))
+            continue
+        out = []
+        for ld, fz in zip(frame, vert, strict=True):
+            if fz == 0.0:
+                out.append(ld)
+                continue
+            s = fz / total
+            f = np.asarray(ld.force, float)  # type: ignore[attr-defined]
+            p = np.asarray(ld.point, float)  # type: ignore[attr-defined]
+            m = np.cross(p, f) + np.asarray(ld.torque, float)  # type: ignore[attr-defined]
+            f2 = f + s * W_f
+            m2 = m + s * W_m
+            # the new centre of pressure on the plate's plane (height p[up]), free moment about up
+            p2 = p.copy()
+            if abs(f2[up]) > 1e-9:
+                a, b = [k for k in range(3) if k != up]
+                # m2 = p2 × f2 + t2, with t2 along `up` only: solve for p2[a], p2[b]
+                # (m2)_a = p2_b f2_up - p2_up f2_b   (cyclic order a, b, up or b, a, up)
+                e = np.zeros(3)
+                e[up] = 1.0
+                # general solution: p2 = p_up·e + (e × m2' )/f_up style, done numerically:
+                A = np.zeros((3, 3))
+                for col, k in enumerate((a, b, up)):
+                    unit = np.zeros(3)
+                    unit[k] = 1.0
+                    A[:, col] = np.cross(unit, f2) if k != up else unit
+                rhs = m2 - np.cross(p[up] * e, f2)
+                sol = np.linalg.solve(A, rhs)
+                p2[a], p2[b] = sol[0], sol[1]
+                t2 = sol[2] * e
+            else:
+                t2 = m2 - np.cross(p2, f2)
+            shares[ld.body][i] += s  # type: ignore[attr-defined]
+            shift[ld.body][i] = float(np.linalg.norm(p2 - p))  # type: ignore[attr-defined]
+            out.append(replace(ld, force=f2, point=p2, torque=t2))  # type: ignore[type-var]
+        new.append(out)
+    if uncarried and time_s is not None and len(uncarried) == T:
+        raise WearerError(
+            "no foot is in contact with the ground at any frame: the device's weight cannot be carried",
+            hint="check the ground-reaction file and its body names",
+        )
+    return AugmentedLoads(
+        loads=new,
+        added_wrench=wrench,
+        shares=shares,
+        cop_shift_m=shift,
+        uncarried=np.array(uncarried, dtype=np.intp),
+    )

@@ -1,0 +1,218 @@
+"""The device following the wearer: the rear chain's closure, velocities and accelerations.
+
+Per side the two pins hold in the device's plane (the trunk's x–y axes): the constraint is
+``c = Pᵀ·R_bᵀ·(p_device − p_body) = 0`` with ``R_b`` the trunk's rotation and ``P`` the plane's
+two axes. Its Jacobian at a closed configuration is ``C = Pᵀ·R_bᵀ·(J_device − J_body)`` and its
+drift (``c̈`` at zero acceleration) is ``Pᵀ·R_bᵀ·(γ_d − 2·ω_b × ḋ)``, where ``d = p_device −
+p_body``, ``γ_d`` its classical acceleration at ``a = 0`` and ``ω_b`` the trunk's angular velocity
+(the term vanishes for a planar model, where ``ḋ`` and ``ω_b`` are both normal to the plane).
+
+The closure itself is closed form: ``A6`` on the circles ``(O, l4)`` and ``(A3, l5)``, on the
+assembled branch; ``beta`` points the rear link at the knee pin, ``beta1`` and ``L`` the CS at
+``A5``. The residual from Pinocchio's frames is the self-check.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from ..errors import WearerError
+from .device import WearerModel, circle_branch
+
+__all__ = ["WearerMotion", "follow"]
+
+_W = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True)
+class WearerMotion:
+    """The combined model's motion over the frames of a trial.
+
+    Attributes:
+        time_s: the frames' times [s], shape ``(T,)``.
+        q, v, a: the combined model's configuration, velocity, acceleration, ``(T, nq|nv)``.
+        coords_q, coords_v, coords_a: the wearer's coordinates (OpenSim order), ``(T, n)``.
+        cs_length_m, cs_rate_m_s: ``L`` and ``L̇`` per side, ``{side: (T,)}``.
+        residual_m: the largest in-plane pin residual over all frames [m] (a self-check).
+        constraint_jacobians: ``C`` per frame, ``(T, 4·sides, nv)``.
+        coupling: the coupling Jacobian ``v_pin = J·v`` per frame, ``(T, nv, n)`` (zero rows for
+            the device's joints).
+    """
+
+    time_s: NDArray[np.float64]
+    q: NDArray[np.float64]
+    v: NDArray[np.float64]
+    a: NDArray[np.float64]
+    coords_q: NDArray[np.float64]
+    coords_v: NDArray[np.float64]
+    coords_a: NDArray[np.float64]
+    cs_length_m: dict[str, NDArray[np.float64]]
+    cs_rate_m_s: dict[str, NDArray[np.float64]]
+    residual_m: float
+    constraint_jacobians: NDArray[np.float64]
+    coupling: NDArray[np.float64]
+
+
+def _plane(data: pin.Data, base: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    oMb = data.oMf[base]
+    return np.asarray(oMb.rotation), np.asarray(oMb.translation)
+
+
+def _constraint_rows(
+    wm: WearerModel, data: pin.Data, R: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """``C`` at the current configuration (joint Jacobians computed)."""
+    rows = []
+    for leg in wm.legs.values():
+        f = leg.frames
+        for a, b in (("knee_device", "knee_body"), ("cs_device", "cs_body")):
+            Ja = pin.getFrameJacobian(wm.model, data, f[a], _W)[:3]
+            Jb = pin.getFrameJacobian(wm.model, data, f[b], _W)[:3]
+            rows.append((R.T @ (Ja - Jb))[:2])
+    return np.vstack(rows) if rows else np.zeros((0, wm.model.nv))
+
+
+def _residual(wm: WearerModel, data: pin.Data, R: NDArray[np.float64]) -> float:
+    worst = 0.0
+    for leg in wm.legs.values():
+        f = leg.frames
+        for a, b in (("knee_device", "knee_body"), ("cs_device", "cs_body")):
+            d = data.oMf[f[a]].translation - data.oMf[f[b]].translation
+            worst = max(worst, float(np.max(np.abs((R.T @ d)[:2]))))
+    return worst
+
+
+def _drift(wm: WearerModel, data: pin.Data, R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``c̈`` at zero acceleration (forward kinematics at ``(q, v, 0)`` computed)."""
+    omega = np.asarray(pin.getFrameVelocity(wm.model, data, wm.base_frame, _W).angular)
+    out = []
+    for leg in wm.legs.values():
+        f = leg.frames
+        for a, b in (("knee_device", "knee_body"), ("cs_device", "cs_body")):
+            acc = (
+                pin.getFrameClassicalAcceleration(wm.model, data, f[a], _W).linear
+                - pin.getFrameClassicalAcceleration(wm.model, data, f[b], _W).linear
+            )
+            vel = (
+                pin.getFrameVelocity(wm.model, data, f[a], _W).linear
+                - pin.getFrameVelocity(wm.model, data, f[b], _W).linear
+            )
+            out.append((R.T @ (acc - 2.0 * np.cross(omega, vel)))[:2])
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+def _close(
+    wm: WearerModel, data: pin.Data, q: NDArray[np.float64], when: str, stroke_check: bool
+) -> None:
+    """Fill the passive joints of ``q`` in place (closed form), frames updated."""
+    pin.framesForwardKinematics(wm.model, data, q)
+    R, _ = _plane(data, wm.base_frame)
+    for side, leg in wm.legs.items():
+        f = leg.frames
+        # O is the rear hip joint's origin
+        j_hip = wm.model.frames[f["knee_device"]].parentJoint
+        j_hip = wm.model.parents[j_hip]
+        O = np.asarray(data.oMi[j_hip].translation)
+        u3 = (R.T @ (data.oMf[f["knee_body"]].translation - O))[:2]
+        u5 = (R.T @ (data.oMf[f["cs_body"]].translation - O))[:2]
+        L4, L5 = leg.lengths["l4"], leg.lengths["l5"]
+        A6 = circle_branch(u3[None, :], L4, L5)[0]
+        if not np.all(np.isfinite(A6)):
+            raise WearerError(
+                f"{when}: the rear chain of side {side} cannot close: the knee is "
+                f"{np.linalg.norm(u3) * 1000:.1f} mm from O, outside [|l4 - l5|, l4 + l5] = "
+                f"[{abs(L4 - L5) * 1000:.1f}, {(L4 + L5) * 1000:.1f}] mm",
+                hint="check the mount's O_m and the parameter file's l4, l5",
+            )
+        phi = float(np.arctan2(A6[1], A6[0]))
+        r = u3 - A6
+        c = u5 - A6
+        L = float(np.hypot(*c))
+        lo, hi = leg.lengths["l7"], leg.lengths["l6"] + leg.lengths["l7"]
+        if stroke_check and not lo - 1e-12 <= L <= hi + 1e-12:
+            raise WearerError(
+                f"{when}: the CS of side {side} cannot follow: it would need L = "
+                f"{L * 1000:.1f} mm, outside its stroke [{lo * 1000:.0f}, {hi * 1000:.0f}] mm",
+                hint="pass --no-stroke-check to compute through it, or move the CS pin (a5_mm)",
+            )
+        vals = (phi, float(np.arctan2(r[1], r[0])) - phi, float(np.arctan2(c[1], c[0])) - phi, L)
+        for idx, val in zip(leg.q_idx, vals, strict=True):
+            q[idx] = val
+    pin.framesForwardKinematics(wm.model, data, q)
+
+
+def follow(
+    wm: WearerModel,
+    time_s: NDArray[np.float64],
+    coords_q: NDArray[np.float64],
+    coords_v: NDArray[np.float64],
+    coords_a: NDArray[np.float64],
+    *,
+    source: str = "the motion",
+    stroke_check: bool = True,
+    coordinate_names: tuple[str, ...] = (),
+) -> WearerMotion:
+    """The combined model's motion for the wearer's coordinates ``(T, n)`` (OpenSim order).
+
+    Raises:
+        WearerError: at a frame where a rear chain cannot close (or, with ``stroke_check``, a CS
+            would leave its stroke), naming the time and the wearer's coordinates there.
+    """
+    hm = wm.human
+    model = wm.model
+    data = model.createData()
+    T = len(time_s)
+    Q = np.zeros((T, model.nq))
+    V = np.zeros((T, model.nv))
+    A = np.zeros((T, model.nv))
+    nc = 4 * len(wm.legs)
+    Cs = np.zeros((T, nc, model.nv))
+    Js = np.zeros((T, model.nv, len(hm.coordinates)))  # type: ignore[attr-defined]
+    pas = wm.passive_idx
+    act = np.setdiff1d(np.arange(model.nv), pas)
+    worst = 0.0
+    names = coordinate_names or tuple(c.name for c in hm.coordinates)  # type: ignore[attr-defined]
+    for i in range(T):
+        q, v, a, J = hm.pin_state_into(model, coords_q[i], coords_v[i], coords_a[i])  # type: ignore[attr-defined]
+        Js[i] = J
+        q = np.array(q, dtype=float)
+        v = np.array(v, dtype=float)
+        a = np.array(a, dtype=float)
+        if wm.legs:
+            shown = ", ".join(
+                f"{n} = {np.degrees(x):.2f} deg" if abs(x) < 10 else f"{n} = {x:.4g}"
+                for n, x in zip(names, coords_q[i], strict=False)
+                if n in wm.mount.coordinates
+            )
+            _close(wm, data, q, f"at t = {time_s[i]:.4f} s of {source} ({shown})", stroke_check)
+            R, _ = _plane(data, wm.base_frame)
+            worst = max(worst, _residual(wm, data, R))
+            pin.computeJointJacobians(model, data, q)
+            C = _constraint_rows(wm, data, R)
+            Cp = C[:, pas]
+            v[pas] = -np.linalg.solve(Cp, C[:, act] @ v[act])
+            pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+            gamma = _drift(wm, data, R)
+            a[pas] = -np.linalg.solve(Cp, C[:, act] @ a[act] + gamma)
+            Cs[i] = C
+        Q[i], V[i], A[i] = q, v, a
+    L = {s: Q[:, leg.q_idx[3]].copy() for s, leg in wm.legs.items()}
+    Ld = {s: V[:, leg.v_idx[3]].copy() for s, leg in wm.legs.items()}
+    return WearerMotion(
+        time_s=np.asarray(time_s, float),
+        q=Q,
+        v=V,
+        a=A,
+        coords_q=np.asarray(coords_q, float),
+        coords_v=np.asarray(coords_v, float),
+        coords_a=np.asarray(coords_a, float),
+        cs_length_m=L,
+        cs_rate_m_s=Ld,
+        residual_m=worst,
+        constraint_jacobians=Cs,
+        coupling=Js,
+    )

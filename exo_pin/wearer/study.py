@@ -1,0 +1,169 @@
+"""The wearer study: the same motion and ground reactions, six conditions.
+
+(a) ``noexo`` the wearer alone; (b) ``exo_nospring`` the device on, no spring; (c) ``exo`` the
+device with its spring; and the same three carrying the load (``*_load``). The motion stays as
+measured: the device and the load change the moments and the ground reactions, not the gait.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..dynamics.spring import SpringLaw
+from ..mechanism.params import LegParams
+from .device import WearerModel, build_wearer
+from .inverse import WearerMoments, wearer_moments
+from .loads import AugmentedLoads, added_wrench, augment
+from .motion import WearerMotion, follow
+from .mount import Mount
+
+__all__ = ["CONDITIONS", "Condition", "SpringSetting", "WearerStudy", "run_wearer_study"]
+
+CONDITIONS = ("noexo", "exo_nospring", "exo", "noexo_load", "exo_nospring_load", "exo_load")
+"""The conditions, in the order of ``wearer.sto``'s column groups."""
+
+ASSUMPTIONS = (
+    "the motion stays as measured: the device and the load change the moments and the ground "
+    "reactions, not the gait",
+    "the added bodies' wrench is carried by the feet in contact, in proportion to their measured "
+    "vertical force; each foot keeps its plate plane and gets a new centre of pressure",
+    "the device's front-chain links move rigidly with the segments they are strapped to; the "
+    "rear chain is passive and pinned in the device's plane (axial play across it)",
+)
+
+
+@dataclass(frozen=True)
+class SpringSetting:
+    """The CS spring used in the spring conditions: ``F = F0 + k·(L_ref − L)``."""
+
+    k_N_per_mm: float
+    F0_N: float
+    compression_only: bool = True
+
+    def laws(self, wm: WearerModel) -> dict[str, SpringLaw]:
+        return {
+            s: SpringLaw.from_user(self.k_N_per_mm, self.F0_N, leg.L_ref_m, self.compression_only)
+            for s, leg in wm.legs.items()
+        }
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One condition's result."""
+
+    name: str
+    model: WearerModel
+    motion: WearerMotion
+    loads: AugmentedLoads
+    moments: WearerMoments
+
+
+@dataclass(frozen=True)
+class WearerStudy:
+    """All conditions on one trial.
+
+    Attributes:
+        time_s: the frames [s].
+        coordinates: the wearer's coordinate names (OpenSim order).
+        conditions: by name (:data:`CONDITIONS`).
+        spring: the spring setting of the spring conditions.
+        load_kg: the carried load [kg].
+        source: what the motion and loads were read from.
+        assumptions: printed and recorded.
+    """
+
+    time_s: NDArray[np.float64]
+    coordinates: tuple[str, ...]
+    conditions: dict[str, Condition]
+    spring: SpringSetting
+    load_kg: float
+    source: str
+    assumptions: tuple[str, ...] = ASSUMPTIONS
+
+    def u(self, condition: str) -> NDArray[np.float64]:
+        """``(T, n)`` the wearer's generalized forces in ``condition``."""
+        return self.conditions[condition].moments.u
+
+    @property
+    def exo(self) -> Condition:
+        return self.conditions["exo_load" if "exo_load" in self.conditions else "exo"]
+
+
+def run_condition(
+    name: str,
+    wm: WearerModel,
+    time_s: NDArray[np.float64],
+    q: NDArray[np.float64],
+    v: NDArray[np.float64],
+    a: NDArray[np.float64],
+    loads: Sequence[Sequence[object]],
+    spring: dict[str, SpringLaw] | None,
+    *,
+    source: str,
+    stroke_check: bool,
+    motion: WearerMotion | None = None,
+    augmented: AugmentedLoads | None = None,
+) -> Condition:
+    """One condition: follow the motion, carry the added bodies, solve the moments."""
+    if motion is None:
+        motion = follow(wm, time_s, q, v, a, source=source, stroke_check=stroke_check)
+    if augmented is None:
+        augmented = augment(wm, loads, added_wrench(wm, motion), time_s)
+    moments = wearer_moments(wm, motion, augmented.loads, spring)
+    return Condition(name, wm, motion, augmented, moments)
+
+
+def run_wearer_study(
+    human: object,
+    mount: Mount,
+    params: LegParams,
+    time_s: NDArray[np.float64],
+    q: NDArray[np.float64],
+    v: NDArray[np.float64],
+    a: NDArray[np.float64],
+    loads: Sequence[Sequence[object]],
+    *,
+    spring: SpringSetting,
+    load_kg: float | None = None,
+    fit_lengths: bool = True,
+    stroke_check: bool = True,
+    source: str = "the motion",
+    progress=None,  # noqa: ANN001
+) -> WearerStudy:
+    """All six conditions (or the three without load when ``load_kg == 0``)."""
+    load = mount.load_kg if load_kg is None else mount.with_load(load_kg).load_kg
+    say = progress or (lambda _msg: None)
+    out: dict[str, Condition] = {}
+    for loaded in (False, True):
+        m = load if loaded else 0.0
+        suffix = "_load" if loaded else ""
+        say(f"conditions{suffix or ' without load'}: no device")
+        bare = build_wearer(human, mount, params, device=False, load_kg=m)
+        out["noexo" + suffix] = run_condition(
+            "noexo" + suffix, bare, time_s, q, v, a, loads, None, source=source, stroke_check=False
+        )
+        say(f"conditions{suffix or ' without load'}: device without and with the spring")
+        wm = build_wearer(human, mount, params, device=True, load_kg=m, fit_lengths=fit_lengths)
+        nospring = run_condition(
+            "exo_nospring" + suffix, wm, time_s, q, v, a, loads, None,
+            source=source, stroke_check=stroke_check,
+        )
+        out["exo_nospring" + suffix] = nospring
+        out["exo" + suffix] = run_condition(
+            "exo" + suffix, wm, time_s, q, v, a, loads, spring.laws(wm),
+            source=source, stroke_check=stroke_check,
+            motion=nospring.motion, augmented=nospring.loads,
+        )
+    names = tuple(c.name for c in human.coordinates)  # type: ignore[attr-defined]
+    return WearerStudy(
+        time_s=np.asarray(time_s, float),
+        coordinates=names,
+        conditions=out,
+        spring=spring,
+        load_kg=load,
+        source=source,
+    )
