@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup test lint format bench torques workspace gait optimise view urdf clean
+.PHONY: setup test lint format bench torques workspace gait optimise view urdf clean wearer
 
 setup: $(STAMP)
 
@@ -49,3 +49,9 @@ urdf: setup
 
 clean:
 	rm -rf results .pytest_cache
+
+# The wearer study on the shared Gait10dof18musc example: the device on both legs, a 20 kg load,
+# the parameter file's spring. --no-stroke-check: the CS over-extends at knee hyper-extension.
+SHARED ?= ../shared
+wearer: setup
+	$(VENV)/bin/exo-pin wearer --setup $(SHARED)/data/opensim/Gait10dof18musc/ID/walk_Setup_ID.xml --load-kg 20 --no-stroke-check --out results/wearer

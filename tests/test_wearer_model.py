@@ -1,4 +1,4 @@
-"""The device on the wearer: reductions, virtual work, power balance, closure and the carried wrench."""
+"""The device on the wearer: reductions, virtual work, power balance, closure, carried wrench."""
 
 from __future__ import annotations
 
@@ -73,8 +73,18 @@ def _foot_loads(hm, t, rng):
     for _ in t:
         out.append(
             [
-                PointLoad("calcn_r", rng.normal(0, 50, 3) + [0, 400, 0], rng.normal(0, 0.2, 3) * [1, 0, 1], rng.normal(0, 2, 3) * [0, 1, 0]),
-                PointLoad("calcn_l", rng.normal(0, 50, 3) + [0, 300, 0], rng.normal(0, 0.2, 3) * [1, 0, 1], rng.normal(0, 2, 3) * [0, 1, 0]),
+                PointLoad(
+                    "calcn_r",
+                    rng.normal(0, 50, 3) + np.array([0, 400, 0]),
+                    rng.normal(0, 0.2, 3) * [1, 0, 1],
+                    rng.normal(0, 2, 3) * [0, 1, 0],
+                ),
+                PointLoad(
+                    "calcn_l",
+                    rng.normal(0, 50, 3) + np.array([0, 300, 0]),
+                    rng.normal(0, 0.2, 3) * [1, 0, 1],
+                    rng.normal(0, 2, 3) * [0, 1, 0],
+                ),
             ]
         )
     return out
@@ -102,7 +112,9 @@ def test_reduction_massless_device_no_spring_equals_the_wearer(human, rng):
             assert np.allclose(x.force, y.force, atol=1e-12, rtol=0)
             # same wrench about the origin
             assert np.allclose(
-                np.cross(x.point, x.force) + x.torque, np.cross(y.point, y.force) + y.torque, atol=1e-9
+                np.cross(x.point, x.force) + x.torque,
+                np.cross(y.point, y.force) + y.torque,
+                atol=1e-9,
             )
     u = wearer_moments(wm, m, aug.loads).u
     ref = np.array([human.inverse_dynamics(q[i], v[i], a[i], loads[i]) for i in range(len(t))])
@@ -115,14 +127,18 @@ def test_loops_close_and_velocities_match_finite_differences(human, rng):
     m = follow(wm, t, q, v, a)
     assert m.residual_m <= 1e-12
     dt = t[1] - t[0]
-    for side, leg in wm.legs.items():
+    for leg in wm.legs.values():
         for k in range(4):
             x = np.unwrap(m.q[:, leg.q_idx[k]])
             fd_v = np.gradient(x, dt)
             fd_a = np.gradient(m.v[:, leg.v_idx[k]], dt)
             sl = slice(5, -5)
-            assert np.abs(fd_v[sl] - m.v[sl, leg.v_idx[k]]).max() <= 2e-3 * (1 + np.abs(m.v[:, leg.v_idx[k]]).max())
-            assert np.abs(fd_a[sl] - m.a[sl, leg.v_idx[k]]).max() <= 2e-2 * (1 + np.abs(m.a[:, leg.v_idx[k]]).max())
+            assert np.abs(fd_v[sl] - m.v[sl, leg.v_idx[k]]).max() <= 2e-3 * (
+                1 + np.abs(m.v[:, leg.v_idx[k]]).max()
+            )
+            assert np.abs(fd_a[sl] - m.a[sl, leg.v_idx[k]]).max() <= 2e-2 * (
+                1 + np.abs(m.a[:, leg.v_idx[k]]).max()
+            )
 
 
 def test_spring_changes_the_moments_by_minus_F_dL_dq_and_balances_power(human, rng):
@@ -227,7 +243,10 @@ def test_stroke_check_names_time(human, rng):
     knee = human.index("knee_angle_r")
     q[:, knee] = np.radians(8.0)  # hyper-extension: the CS over-extends
     wm = build_wearer(human, load_mount(), load_params())
-    with pytest.raises(WearerError, match=r"at t = 0.0000 s of walk.mot .*knee_angle_r = 8.00 deg.*CS of side r cannot follow"):
+    with pytest.raises(
+        WearerError,
+        match=r"at t = 0.0000 s of walk.mot .*knee_angle_r = 8.00 deg.*CS of side r cannot follow",
+    ):
         follow(wm, t, q, v, a, source="walk.mot")
     follow(wm, t, q, v, a, source="walk.mot", stroke_check=False)
 

@@ -12,12 +12,12 @@ import sys
 from collections.abc import Sequence
 
 from ..errors import ExoPinError
-from . import export, gait, optimise, torques, urdf, view, workspace
+from . import export, gait, optimise, torques, urdf, view, wearer, workspace
 from . import id as id_
 
 __all__ = ["build_parser", "main"]
 
-_COMMANDS = (urdf, workspace, gait, torques, optimise, export, view, id_)
+_COMMANDS = (urdf, workspace, gait, torques, optimise, export, view, id_, wearer)
 
 HINTS = {
     "StrokeError": "the gait stretches or compresses the CS beyond its stroke: move the CS pin "

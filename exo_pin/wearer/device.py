@@ -26,7 +26,7 @@ from ..errors import MountError
 from ..mechanism.params import LegParams
 from .mount import Mount
 
-__all__ = ["DeviceLeg", "WearerModel", "build_wearer", "PASSIVE"]
+__all__ = ["PASSIVE", "DeviceLeg", "WearerModel", "build_wearer"]
 
 PASSIVE = ("rear_hip", "rear_knee", "cs_hinge", "cs_slide")
 """The passive joints of one device leg, in their order in :attr:`DeviceLeg.v_idx`."""
@@ -295,7 +295,7 @@ def _add_rear_chain(
     added: pin.Model,
     data: pin.Data,
     side: str,
-    sm,  # noqa: ANN001
+    sm,
     base: int,
     body_frame: dict[str, int],
     O: NDArray[np.float64],
@@ -328,23 +328,43 @@ def _add_rear_chain(
     pj = bf.parentJoint
     for m in (model, added):
         j_hip = m.addJoint(pj, pin.JointModelRZ(), jMO, f"{side}_rear_hip")
-        j_knee = m.addJoint(j_hip, pin.JointModelRZ(), pin.SE3(np.eye(3), np.array([l4, 0, 0])), f"{side}_rear_knee")
-        j_cs = m.addJoint(j_hip, pin.JointModelRZ(), pin.SE3(np.eye(3), np.array([l4, 0, 0])), f"{side}_cs_hinge")
+        j_knee = m.addJoint(
+            j_hip, pin.JointModelRZ(), pin.SE3(np.eye(3), np.array([l4, 0, 0])), f"{side}_rear_knee"
+        )
+        j_cs = m.addJoint(
+            j_hip, pin.JointModelRZ(), pin.SE3(np.eye(3), np.array([l4, 0, 0])), f"{side}_cs_hinge"
+        )
         j_sl = m.addJoint(j_cs, pin.JointModelPX(), pin.SE3.Identity(), f"{side}_cs_slide")
         m.appendBodyToJoint(j_hip, _rod_x(P.m5_kg, 0.0, l4), pin.SE3.Identity())
         m.appendBodyToJoint(j_knee, _rod_x(P.m6_kg, 0.0, l5), pin.SE3.Identity())
         m.appendBodyToJoint(j_cs, _rod_x(P.m7_cylinder_kg, 0.0, l6), pin.SE3.Identity())
         m.appendBodyToJoint(j_sl, _rod_x(P.m7_rod_kg, -l7, 0.0), pin.SE3.Identity())
-        for name, j in (("rear_hip", j_hip), ("rear_knee", j_knee), ("cs_hinge", j_cs), ("cs_slide", j_sl)):
+        for name, j in (
+            ("rear_hip", j_hip),
+            ("rear_knee", j_knee),
+            ("cs_hinge", j_cs),
+            ("cs_slide", j_sl),
+        ):
             m.addFrame(pin.Frame(f"{side}_{name}_body", j, pin.SE3.Identity(), pin.FrameType.BODY))
-        fk = m.addFrame(pin.Frame(f"{side}_knee_pin_device", j_knee, pin.SE3(np.eye(3), np.array([l5, 0, 0])), pin.FrameType.OP_FRAME))
-        fc = m.addFrame(pin.Frame(f"{side}_cs_pin_device", j_sl, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+        fk = m.addFrame(
+            pin.Frame(
+                f"{side}_knee_pin_device",
+                j_knee,
+                pin.SE3(np.eye(3), np.array([l5, 0, 0])),
+                pin.FrameType.OP_FRAME,
+            )
+        )
+        fc = m.addFrame(
+            pin.Frame(f"{side}_cs_pin_device", j_sl, pin.SE3.Identity(), pin.FrameType.OP_FRAME)
+        )
         frames = {"knee_device": fk, "cs_device": fc}
         for key, body, p in (("knee_body", sm.thigh, A3), ("cs_body", sm.shank, A5)):
             f = m.frames[body_frame[body]]
             p_local = _local(data.oMf[body_frame[body]], p)
             placement = f.placement * pin.SE3(np.eye(3), p_local)
-            frames[key] = m.addFrame(pin.Frame(f"{side}_{key}_pin", f.parentJoint, placement, pin.FrameType.OP_FRAME))
+            frames[key] = m.addFrame(
+                pin.Frame(f"{side}_{key}_pin", f.parentJoint, placement, pin.FrameType.OP_FRAME)
+            )
         js = (j_hip, j_knee, j_cs, j_sl)
         ids.append(
             (

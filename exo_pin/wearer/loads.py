@@ -137,7 +137,8 @@ def augment(
         new.append(out)
     if uncarried and time_s is not None and len(uncarried) == T:
         raise WearerError(
-            "no foot is in contact with the ground at any frame: the device's weight cannot be carried",
+            "no foot is in contact with the ground at any frame: the device's weight cannot be "
+            "carried",
             hint="check the ground-reaction file and its body names",
         )
     return AugmentedLoads(

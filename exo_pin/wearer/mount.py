@@ -87,7 +87,9 @@ class Mount:
     def only(self, side: str) -> Mount:
         """The mount with the device on one side only."""
         if side not in self.sides:
-            raise MountError(self.path, "side", f"no side {side!r}; the mount has {sorted(self.sides)}")
+            raise MountError(
+                self.path, "side", f"no side {side!r}; the mount has {sorted(self.sides)}"
+            )
         return replace(self, sides={side: self.sides[side]})
 
     @property
@@ -185,7 +187,9 @@ def parse_mount(data: dict[str, Any], path: str) -> Mount:
         sec = f"side.{side}"
         sides[side] = SideMount(
             side=side,
-            **{k: _text(path, t, sec, k) for k in ("thigh", "shank", "foot", "toe", "ankle_centre")},
+            **{
+                k: _text(path, t, sec, k) for k in ("thigh", "shank", "foot", "toe", "ankle_centre")
+            },
             **{k: _text(path, t, sec, k) for k in ("hip", "knee", "ankle")},
             **{
                 k: _sign(path, f"[{sec}] {k}", t.get(k, d))
@@ -216,7 +220,9 @@ def load_mount(path: str | Path | None = None) -> Mount:
         MountError: the file cannot be read, or a value is missing or implausible.
     """
     if path is None:
-        text = resources.files("exo_pin.wearer").joinpath("mounts").joinpath(DEFAULT_MOUNT).read_text()
+        text = (
+            resources.files("exo_pin.wearer").joinpath("mounts").joinpath(DEFAULT_MOUNT).read_text()
+        )
         label = f"<default mount {DEFAULT_MOUNT}>"
     else:
         p = Path(path)
@@ -226,7 +232,9 @@ def load_mount(path: str | Path | None = None) -> Mount:
         except FileNotFoundError:
             raise MountError(label, "file", "not found") from None
         except (IsADirectoryError, UnicodeDecodeError, PermissionError) as exc:
-            raise MountError(label, "file", f"cannot be read as a TOML text file ({exc.strerror or exc})") from None
+            raise MountError(
+                label, "file", f"cannot be read as a TOML text file ({exc.strerror or exc})"
+            ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -132,7 +132,7 @@ def run_wearer_study(
     fit_lengths: bool = True,
     stroke_check: bool = True,
     source: str = "the motion",
-    progress=None,  # noqa: ANN001
+    progress=None,
 ) -> WearerStudy:
     """All six conditions (or the three without load when ``load_kg == 0``)."""
     load = mount.load_kg if load_kg is None else mount.with_load(load_kg).load_kg
@@ -149,14 +149,31 @@ def run_wearer_study(
         say(f"conditions{suffix or ' without load'}: device without and with the spring")
         wm = build_wearer(human, mount, params, device=True, load_kg=m, fit_lengths=fit_lengths)
         nospring = run_condition(
-            "exo_nospring" + suffix, wm, time_s, q, v, a, loads, None,
-            source=source, stroke_check=stroke_check,
+            "exo_nospring" + suffix,
+            wm,
+            time_s,
+            q,
+            v,
+            a,
+            loads,
+            None,
+            source=source,
+            stroke_check=stroke_check,
         )
         out["exo_nospring" + suffix] = nospring
         out["exo" + suffix] = run_condition(
-            "exo" + suffix, wm, time_s, q, v, a, loads, spring.laws(wm),
-            source=source, stroke_check=stroke_check,
-            motion=nospring.motion, augmented=nospring.loads,
+            "exo" + suffix,
+            wm,
+            time_s,
+            q,
+            v,
+            a,
+            loads,
+            spring.laws(wm),
+            source=source,
+            stroke_check=stroke_check,
+            motion=nospring.motion,
+            augmented=nospring.loads,
         )
     names = tuple(c.name for c in human.coordinates)  # type: ignore[attr-defined]
     return WearerStudy(

@@ -67,7 +67,9 @@ def load_trial(setup: IDSetup | str | Path, human: HumanModel | None = None) -> 
             "measured ground reactions",
             hint="give --external-loads GRF.xml (or a setup that names one)",
         )
-    hm = human if human is not None else load_osim(s.model_file, s.forces_to_exclude or ("Muscles",))
+    hm = (
+        human if human is not None else load_osim(s.model_file, s.forces_to_exclude or ("Muscles",))
+    )
     result = run_inverse_dynamics(s, hm)
     from ..human.external_loads import read_loads
 

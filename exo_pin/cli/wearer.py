@@ -1,0 +1,194 @@
+"""``exo-pin wearer``: the wearer's joint moments with the exoskeleton on, stance included."""
+
+from __future__ import annotations
+
+import argparse
+
+from ._args import number_arg
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "wearer",
+        help="the wearer's moments with the device on both legs and a carried load",
+        description="Mount the exoskeleton on an OpenSim model and compute, on the ID setup's "
+        "frames and ground reactions, the wearer's moments for (a) no device, (b) the device "
+        "without spring, (c) the device with the spring, and the same carrying the load. Writes "
+        "DIR/wearer.sto, DIR/summary.json and three PNGs.",
+    )
+    p.add_argument("--setup", default=None, metavar="FILE", help="OpenSim ID setup .xml")
+    p.add_argument("--model", default=None, metavar="M.osim", help="OpenSim 4 model")
+    p.add_argument("--motion", default=None, metavar="IK.mot", help="coordinates (.mot/.sto)")
+    p.add_argument(
+        "--external-loads", default=None, metavar="FILE", help="ExternalLoads .xml or GRF .mot"
+    )
+    p.add_argument(
+        "--lowpass-hz", type=number_arg("Hz"), default=None, help="coordinate cutoff [Hz]"
+    )
+    p.add_argument("--mount", default=None, metavar="FILE", help="mount TOML (default: shipped)")
+    p.add_argument(
+        "--load-kg",
+        type=number_arg("kg"),
+        default=None,
+        help="carried load [kg] (default: the mount's, 20 kg)",
+    )
+    p.add_argument(
+        "--stiffness",
+        type=number_arg("N/mm"),
+        default=None,
+        help="CS stiffness [N/mm] (default: the parameter file's)",
+    )
+    p.add_argument(
+        "--preload",
+        type=number_arg("N"),
+        default=None,
+        help="CS preload F0 [N] (default: the parameter file's)",
+    )
+    p.add_argument("--compression-only", action="store_true", help="the spring cannot pull")
+    p.add_argument("--params", default=None, metavar="TOML", help="device parameter file")
+    p.add_argument("--side", choices=("r", "l"), default=None, help="the device on one leg only")
+    p.add_argument(
+        "--param-lengths",
+        action="store_true",
+        help="take l_b, l1, l2, l3, l8 from the parameter file (misfit reported) instead of "
+        "fitting them to the wearer",
+    )
+    p.add_argument(
+        "--no-stroke-check", action="store_true", help="compute through CS over-extension"
+    )
+    p.add_argument("--out", default="results/wearer", help="output folder (default results/wearer)")
+    p.add_argument("--force", action="store_true", help="overwrite files exo-pin did not write")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+    import time
+    from pathlib import Path
+
+    from ..errors import ParameterError
+    from ..human.id_report import check_writable
+    from ..human.id_setup import read_setup, setup_from_options
+    from ..mechanism.params import DEFAULT_PARAMS_PATH, load_params
+    from ..wearer.mount import load_mount
+    from ..wearer.report import checks, output_paths, summary, table, write_outputs
+    from ..wearer.study import SpringSetting, run_wearer_study
+    from ..wearer.trial import load_trial
+
+    def progress(text: str) -> None:
+        print(text, file=sys.stderr, flush=True)
+
+    t_start = time.perf_counter()
+    if args.setup is not None:
+        if args.model or args.motion or args.external_loads:
+            raise ParameterError("--setup names its own model, motion and loads: drop --model, "
+                                 "--motion and --external-loads, or drop --setup")  # fmt: skip
+        setup = read_setup(args.setup)
+        if args.lowpass_hz is not None:
+            import dataclasses
+
+            setup = dataclasses.replace(setup, lowpass_hz=args.lowpass_hz)
+    else:
+        if not (args.model and args.motion and args.external_loads):
+            raise ParameterError("give --setup FILE, or --model, --motion and --external-loads")
+        setup = setup_from_options(
+            args.model, args.motion, args.external_loads,
+            -1.0 if args.lowpass_hz is None else args.lowpass_hz, None, None,
+        )  # fmt: skip
+    out = Path(args.out)
+    check_writable(output_paths(out), args.force)
+    params = load_params(args.params or DEFAULT_PARAMS_PATH)
+    mount = load_mount(args.mount)
+    if args.side:
+        mount = mount.only(args.side)
+    load = mount.load_kg if args.load_kg is None else mount.with_load(args.load_kg).load_kg
+    spring = SpringSetting(
+        params.k_N_per_mm if args.stiffness is None else args.stiffness,
+        params.F0_N if args.preload is None else args.preload,
+        args.compression_only,
+    )
+    progress(
+        f"[1/3] the wearer: {setup.model_file.name}, {setup.coordinates_file.name} "
+        "(the ID tool's steps)"
+    )
+    trial = load_trial(setup)
+    hm = trial.human
+    progress(
+        f"[2/3] the device on {', '.join(sorted(mount.sides))}, load {load:g} kg: six conditions"
+    )
+    study = run_wearer_study(
+        hm, mount, params, trial.time_s, trial.q, trial.v, trial.a, trial.loads,
+        spring=spring, load_kg=load, fit_lengths=not args.param_lengths,
+        stroke_check=not args.no_stroke_check, source=trial.source, progress=progress,
+    )  # fmt: skip
+    events = trial.id_result.events
+    summ = summary(study, events, hm.total_mass)
+    chk = checks(study)
+    exo = study.exo
+    legs = {}
+    for s, leg in exo.model.legs.items():
+        L = exo.motion.cs_length_m[s]
+        lo, hi = leg.lengths["l7"], leg.lengths["l6"] + leg.lengths["l7"]
+        outside = (L < lo) | (L > hi)
+        legs[s] = {
+            "lengths_used_mm": {k: 1000 * v for k, v in leg.lengths_m.items()},
+            "wearer_lengths_mm": {k: 1000 * v for k, v in leg.wearer_lengths_m.items()},
+            "misfit_mm": {k: 1000 * v for k, v in leg.misfit_m.items()},
+            "L_ref_mm": 1000 * leg.L_ref_m,
+            "L_range_mm": [1000 * float(L.min()), 1000 * float(L.max())],
+            "out_of_stroke_fraction": float(outside.mean()),
+            "spring_force_range_N": [
+                float(exo.moments.spring_force_N[s].min()),
+                float(exo.moments.spring_force_N[s].max()),
+            ],
+        }
+    record = {
+        "tool": "exo-pin wearer",
+        "model": str(setup.model_file),
+        "motion": str(setup.coordinates_file),
+        "external_loads": str(setup.external_loads_file),
+        "model_mass_kg": hm.total_mass,
+        "device_mass_kg": study.conditions["exo_nospring"].model.added_mass_kg,
+        "load_kg": load,
+        "mount": mount.path,
+        "params_file": str(args.params or DEFAULT_PARAMS_PATH),
+        "spring": {
+            "k_N_per_mm": spring.k_N_per_mm,
+            "F0_N": spring.F0_N,
+            "compression_only": spring.compression_only,
+        },
+        "sides": legs,
+        "assumptions": list(study.assumptions),
+        "checks": chk,
+        "events": [e.as_dict() for e in events],
+        **summ,
+    }
+    progress("[3/3] writing wearer.sto, summary.json and the figures")
+    paths = write_outputs(study, events, record, out, force=args.force)
+    print(table(study, summ, hm.total_mass))
+    print("assumptions:")
+    for a in study.assumptions:
+        print(f"  - {a}")
+    for s, leg in legs.items():
+        print(
+            f"device leg {s}: lengths "
+            f"{', '.join(f'{k} {v:.1f}' for k, v in leg['lengths_used_mm'].items())} mm; "
+            f"CS L {leg['L_range_mm'][0]:.1f}–{leg['L_range_mm'][1]:.1f} mm "
+            f"(L_ref {leg['L_ref_mm']:.1f}), "
+            f"outside the stroke {100 * leg['out_of_stroke_fraction']:.1f} % of frames"
+        )
+    print("self-checks:")
+    print(f"  loop residual (in-plane pins): {chk['loop_residual_m']:.2e} m")
+    worst = max(chk["pelvis_residual_change_max"].values())
+    nc = chk["frames_without_contact"]
+    note = f" (frames without foot contact: {nc})" if nc else ""
+    print(f"  pelvis residuals, loaded vs unassisted: largest change {worst:.2e} (N, N·m){note}")
+    print(f"  power balance Σ Δu·q̇ = −Σ F·L̇: worst {chk['power_balance_relative']:.1e} (relative)")
+    for k, e in chk["spring_energy"].items():
+        print(f"  spring {k}: stored {e['stored_J']:.3f} J, returned {e['returned_J']:.3f} J, "
+              f"net {e['net_J']:+.4f} J = ΔU {e['energy_change_J']:+.4f} J")  # fmt: skip
+    print()
+    for p in paths:
+        print(f"wrote {p}")
+    print(f"done in {time.perf_counter() - t_start:.2f} s")
+    return 0

@@ -1,0 +1,330 @@
+"""What the wearer study prints and writes: the table, ``wearer.sto``, ``summary.json``, figures.
+
+``wearer.sto`` holds everything needed to re-check the study without exo-pin: every condition's
+moments, the filtered speeds, and per side the CS length, rate and force, so the power balance
+``Σ (u_exo − u_exo_nospring)·q̇ = −Σ F·L̇`` can be verified from the file alone.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from numpy.typing import NDArray
+
+from ..human.id_report import MARK, check_writable
+from ..human.storage import write_storage
+from .study import CONDITIONS, WearerStudy
+
+__all__ = ["checks", "output_paths", "sto_columns", "summary", "table", "write_outputs"]
+
+STO_NAME = "wearer.sto"
+JSON_NAME = "summary.json"
+PNG_MOMENTS = "wearer_moments.png"
+PNG_SPRING = "wearer_spring.png"
+PNG_SPRING_MOMENT = "wearer_spring_moments.png"
+
+
+def _unit(study: WearerStudy, i: int) -> str:
+    hm = study.conditions["noexo"].model.human
+    return "N·m" if hm.coordinates[i].motion_type != "translational" else "N"  # type: ignore[attr-defined]
+
+
+def _label(study: WearerStudy, i: int) -> str:
+    return f"{study.coordinates[i]}_{'moment' if _unit(study, i) == 'N·m' else 'force'}"
+
+
+def cycle_window(
+    study: WearerStudy, events: tuple[Any, ...], side: str = "r"
+) -> tuple[float, float, str]:
+    """The first gait cycle of ``side`` inside the frames, or the whole range (and why)."""
+    t0, t1 = float(study.time_s[0]), float(study.time_s[-1])
+    for ev in events:
+        if ev.side == side:
+            c = ev.cycle(t0, t1)
+            if c is not None:
+                return (
+                    c[0],
+                    c[1],
+                    f"the first {side} gait cycle, heel strike {c[0]:.3f} s to {c[1]:.3f} s",
+                )
+    return t0, t1, f"the whole time range {t0:.3f}–{t1:.3f} s (no full {side} gait cycle found)"
+
+
+def _trapz(y: NDArray[np.float64], t: NDArray[np.float64]) -> float:
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
+
+
+def _works(
+    u: NDArray[np.float64], qd: NDArray[np.float64], t: NDArray[np.float64], w: tuple[float, float]
+) -> tuple[NDArray, NDArray]:
+    sel = (t >= w[0] - 1e-9) & (t <= w[1] + 1e-9)
+    p = u[sel] * qd[sel]
+    ts = t[sel]
+    pos = np.array([_trapz(np.maximum(p[:, j], 0.0), ts) for j in range(u.shape[1])])
+    neg = np.array([_trapz(np.minimum(p[:, j], 0.0), ts) for j in range(u.shape[1])])
+    return pos, neg
+
+
+def _pct(new: float, old: float) -> float | None:
+    return None if old == 0 else 100.0 * (new - old) / old
+
+
+def summary(study: WearerStudy, events: tuple[Any, ...], mass_kg: float) -> dict[str, Any]:
+    """Per coordinate and condition: peak, rms, positive/negative work, changes vs (a) and (b)."""
+    t = study.time_s
+    qd = study.conditions["noexo"].motion.coords_v
+    window = cycle_window(study, events)
+    out: dict[str, Any] = {"work_window": window[2], "coordinates": {}}
+    for i, name in enumerate(study.coordinates):
+        row: dict[str, Any] = {"unit": _unit(study, i)}
+        for c, cond in study.conditions.items():
+            u = cond.moments.u[:, i]
+            pos, neg = _works(cond.moments.u[:, i : i + 1], qd[:, i : i + 1], t, window[:2])
+            row[c] = {
+                "peak": float(np.abs(u).max()),
+                "rms": float(np.sqrt(np.mean(u**2))),
+                "positive_work_J": float(pos[0]),
+                "negative_work_J": float(neg[0]),
+            }
+        for c in study.conditions:
+            base_a = "noexo_load" if c.endswith("_load") else "noexo"
+            base_b = "exo_nospring_load" if c.endswith("_load") else "exo_nospring"
+            r = row[c]
+            for tag, base in (("vs_a", base_a), ("vs_b", base_b)):
+                if base in row and base != c:
+                    d = r["rms"] - row[base]["rms"]
+                    r[f"rms_change_{tag}"] = {
+                        "abs": d,
+                        "per_kg": d / mass_kg,
+                        "pct": _pct(r["rms"], row[base]["rms"]),
+                    }
+        out["coordinates"][name] = row
+    return out
+
+
+def checks(study: WearerStudy) -> dict[str, Any]:
+    """The self-checks the study has the numbers for."""
+    out: dict[str, Any] = {}
+    out["loop_residual_m"] = max(c.motion.residual_m for c in study.conditions.values())
+    hm = study.conditions["noexo"].model.human
+    pelvis = [i for i, c in enumerate(hm.coordinates) if c.joint == hm.coordinates[0].joint]  # type: ignore[attr-defined]
+    ref = study.u("noexo")[:, pelvis]
+    grow = {}
+    for c, cond in study.conditions.items():
+        uncarried = cond.loads.uncarried
+        ok = np.setdiff1d(np.arange(len(study.time_s)), uncarried)
+        grow[c] = float(np.abs(cond.moments.u[ok][:, pelvis] - ref[ok]).max()) if ok.size else 0.0
+    out["pelvis_residual_change_max"] = grow
+    out["frames_without_contact"] = int(
+        max(len(c.loads.uncarried) for c in study.conditions.values())
+    )
+    bal = 0.0
+    energy: dict[str, Any] = {}
+    for suffix in ("", "_load"):
+        if "exo" + suffix not in study.conditions:
+            continue
+        c, b = study.conditions["exo" + suffix], study.conditions["exo_nospring" + suffix]
+        du = c.moments.u - b.moments.u
+        p_u = np.einsum("tj,tj->t", du, c.motion.coords_v)
+        p_s = -sum(c.moments.spring_force_N[s] * c.motion.cs_rate_m_s[s] for s in c.model.legs)
+        scale = 1.0 + float(np.abs(p_s).max()) if np.size(p_s) else 1.0
+        bal = max(bal, float(np.abs(p_u - p_s).max()) / scale if np.size(p_s) else 0.0)
+        for s in c.model.legs:
+            F = c.moments.spring_force_N[s]
+            Ld = c.motion.cs_rate_m_s[s]
+            p_in = -F * Ld
+            stored = _trapz(np.maximum(p_in, 0.0), study.time_s)
+            returned = _trapz(np.maximum(-p_in, 0.0), study.time_s)
+            law = study.spring.laws(c.model)[s]
+            L = c.motion.cs_length_m[s]
+            dU = float(law.energy(L[-1]) - law.energy(L[0]))
+            energy[f"{s}{suffix}"] = {
+                "stored_J": stored,
+                "returned_J": returned,
+                "net_J": stored - returned,
+                "energy_change_J": dU,
+            }
+    out["power_balance_relative"] = bal
+    out["spring_energy"] = energy
+    return out
+
+
+def table(study: WearerStudy, summ: dict[str, Any], mass_kg: float) -> str:
+    """The printed table: per coordinate and condition, peak, rms, work, rms change."""
+    lines = [
+        "How to read: one block per coordinate; rms change against (a) no device and (b) the "
+        "device without spring, in the unit, per kg of body mass, and in %.",
+        f"work per cycle over {summ['work_window']}",
+        f"{'coordinate':<22}{'condition':<19}{'peak':>9}{'rms':>9}{'W+ J':>8}{'W- J':>8}"
+        f"{'Δrms vs a':>11}{'/kg':>8}{'%':>8}{'Δrms vs b':>11}{'%':>8}",
+    ]
+    for name, row in summ["coordinates"].items():
+        for c in study.conditions:
+            r = row[c]
+            va = r.get("rms_change_vs_a")
+            vb = r.get("rms_change_vs_b")
+
+            def f(x: dict[str, Any] | None, k: str, fmt: str) -> str:
+                if x is None or x.get(k) is None:
+                    return "—"
+                return format(x[k], fmt)
+
+            lines.append(
+                f"{name:<22}{c:<19}{r['peak']:>9.2f}{r['rms']:>9.2f}"
+                f"{r['positive_work_J']:>8.2f}{r['negative_work_J']:>8.2f}"
+                f"{f(va, 'abs', '+.2f'):>11}{f(va, 'per_kg', '+.3f'):>8}{f(va, 'pct', '+.1f'):>8}"
+                f"{f(vb, 'abs', '+.2f'):>11}{f(vb, 'pct', '+.1f'):>8}"
+            )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def sto_columns(study: WearerStudy) -> tuple[list[str], NDArray[np.float64]]:
+    """``wearer.sto``'s labels (after ``time``) and data."""
+    labels: list[str] = []
+    cols: list[NDArray[np.float64]] = []
+    for c in CONDITIONS:
+        if c not in study.conditions:
+            continue
+        for i in range(len(study.coordinates)):
+            labels.append(f"{_label(study, i)}_{c}")
+            cols.append(study.u(c)[:, i])
+    qd = study.conditions["noexo"].motion.coords_v
+    for i, name in enumerate(study.coordinates):
+        labels.append(f"{name}_speed")
+        cols.append(qd[:, i])
+    exo = study.exo
+    for s in ("r", "l"):
+        if s not in exo.model.legs:
+            continue
+        labels += [f"cs_{s}_length_m", f"cs_{s}_rate_m_s", f"cs_{s}_force_N"]
+        cols += [
+            exo.motion.cs_length_m[s],
+            exo.motion.cs_rate_m_s[s],
+            exo.moments.spring_force_N[s],
+        ]
+    return labels, np.column_stack(cols)
+
+
+def output_paths(out: Path) -> tuple[Path, ...]:
+    return tuple(out / n for n in (STO_NAME, JSON_NAME, PNG_MOMENTS, PNG_SPRING, PNG_SPRING_MOMENT))
+
+
+def _figure(size: tuple[float, float]) -> Figure:
+    fig = Figure(figsize=size)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _shade(ax: Any, events: tuple[Any, ...], side: str, w: tuple[float, float]) -> None:
+    for ev in events:
+        if ev.side != side:
+            continue
+        for a, b in ev.stance:
+            lo, hi = max(a, w[0]), min(b, w[1])
+            if hi > lo:
+                span = w[1] - w[0]
+                ax.axvspan(
+                    100 * (lo - w[0]) / span, 100 * (hi - w[0]) / span, color="0.9", zorder=0
+                )
+
+
+def figures(study: WearerStudy, events: tuple[Any, ...]) -> tuple[Figure, Figure, Figure]:
+    """The moments, the spring, and the spring's moment on each joint, against the cycle (%)."""
+    t = study.time_s
+    joints = [("hip", "hip_flexion"), ("knee", "knee_angle"), ("ankle", "ankle_angle")]
+    colors = {
+        "noexo": "k",
+        "exo_nospring": "tab:orange",
+        "exo": "tab:blue",
+        "noexo_load": "0.5",
+        "exo_nospring_load": "tab:red",
+        "exo_load": "tab:green",
+    }
+    fig = _figure((12, 8))
+    axes = fig.subplots(2, 4)
+    for r, side in enumerate(("r", "l")):
+        w = cycle_window(study, events, side)[:2]
+        sel = (t >= w[0] - 1e-9) & (t <= w[1] + 1e-9)
+        x = 100 * (t[sel] - w[0]) / (w[1] - w[0])
+        names = [f"{p}_{side}" for _, p in joints] + ["lumbar_extension"]
+        for k, name in enumerate(names):
+            ax = axes[r, k]
+            if name not in study.coordinates:
+                ax.set_visible(False)
+                continue
+            i = study.coordinates.index(name)
+            _shade(ax, events, side, w)
+            for c in study.conditions:
+                ax.plot(x, study.u(c)[sel, i], color=colors[c], lw=1.2, label=c)
+            ax.set_title(name)
+            ax.set_xlabel(f"gait cycle ({side}) [%]")
+            ax.set_ylabel("moment [N·m]")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("the wearer's moments (stance shaded)")
+    fig.tight_layout()
+
+    exo = study.exo
+    fig2 = _figure((10, 4))
+    a1, a2 = fig2.subplots(1, 2)
+    for s in exo.model.legs:
+        a1.plot(t, exo.moments.spring_force_N[s], label=f"side {s}")
+        a2.plot(t, 1000 * exo.motion.cs_length_m[s], label=f"side {s}")
+        lo = exo.model.legs[s].lengths
+        a2.axhline(1000 * lo["l7"], color="0.6", ls="--")
+        a2.axhline(1000 * (lo["l6"] + lo["l7"]), color="0.6", ls="--")
+    a1.set_xlabel("time [s]")
+    a1.set_ylabel("CS force [N]")
+    a2.set_xlabel("time [s]")
+    a2.set_ylabel("CS length L [mm] (stroke dashed)")
+    a1.legend()
+    fig2.tight_layout()
+
+    fig3 = _figure((12, 4))
+    axs = fig3.subplots(1, 4)
+    base = "exo_nospring_load" if "exo_load" in study.conditions else "exo_nospring"
+    du = exo.moments.u - study.u(base)
+    for k, name in enumerate([f"{p}_r" for _, p in joints] + ["lumbar_extension"]):
+        if name in study.coordinates:
+            i = study.coordinates.index(name)
+            axs[k].plot(t, du[:, i])
+            axs[k].set_title(f"spring's moment on {name}")
+            axs[k].set_xlabel("time [s]")
+    axs[0].set_ylabel("Δ moment [N·m]")
+    fig3.tight_layout()
+    return fig, fig2, fig3
+
+
+def write_outputs(
+    study: WearerStudy,
+    events: tuple[Any, ...],
+    summ: dict[str, Any],
+    out_dir: str | Path,
+    *,
+    force: bool = False,
+) -> tuple[Path, ...]:
+    """Write ``wearer.sto``, ``summary.json`` and the three PNGs (never over foreign files)."""
+    out = Path(out_dir)
+    paths = output_paths(out)
+    check_writable(paths, force)
+    out.mkdir(parents=True, exist_ok=True)
+    labels, data = sto_columns(study)
+    write_storage(
+        paths[0],
+        "wearer",
+        tuple(labels),
+        study.time_s,
+        data,
+        description=f"{MARK}: the wearer's moments with and without the exoskeleton",
+    )
+    tmp = paths[1].with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(summ, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
+    tmp.replace(paths[1])
+    for fig, p in zip(figures(study, events), paths[2:], strict=True):
+        fig.savefig(p, dpi=100, metadata={"Software": MARK})
+    return paths
