@@ -156,31 +156,64 @@ def wearer_to_mjcf(
     )
     ET.SubElement(option, "flag", contact="disable")
     worldbody = ET.SubElement(root, "worldbody")
+    named = set(wm.human.body_frame.values())  # type: ignore[attr-defined]
+    pins = {f for _, a, b in loop_sites(wm) for f in (a, b)}
+    site_frames = [
+        fid
+        for fid, frame in enumerate(model.frames)
+        if (fid in named or frame.name in pins) and frame.parentJoint != 0
+    ]
+    carries = {model.frames[f].parentJoint for f in site_frames}
+    # element[i]: the MuJoCo body holding joint i; offset[i]: joint i's frame in that body
     elements: dict[int, ET.Element] = {0: worldbody}
+    offset: dict[int, pin.SE3] = {0: pin.SE3.Identity()}
 
-    def add_body(i: int) -> None:
-        kind, axis = kinds[i]
-        body = ET.SubElement(elements[model.parents[i]], "body", name=_body_name(model, i))
-        _set_pose(body, model.jointPlacements[i])
-        inertia = model.inertias[i]
-        full = inertia.inertia
-        ET.SubElement(
-            body,
-            "inertial",
-            pos=_vec(inertia.lever),
-            mass=_num(inertia.mass),
-            fullinertia=_vec(
-                [full[0, 0], full[1, 1], full[2, 2], full[0, 1], full[0, 2], full[1, 2]]
-            ),
+    def mergeable(p: int) -> bool:
+        """Joint ``p`` has no mass, no site and one child: its child joins its body."""
+        return (
+            p != 0
+            and model.inertias[p].mass == 0.0
+            and p not in carries
+            and len(list(_children(model, p))) == 1
         )
+
+    def add_joint(i: int) -> None:
+        p = model.parents[i]
+        kind, axis = kinds[i]
+        G = offset[p] * model.jointPlacements[i]
+        if mergeable(p):
+            body = elements[p]
+            frame = G
+        else:
+            body = ET.SubElement(elements[p], "body", name=_body_name(model, i))
+            _set_pose(body, G)
+            frame = pin.SE3.Identity()
+        elements[i], offset[i] = body, frame
+        inertia = frame.act(model.inertias[i])
+        if not mergeable(i):
+            if inertia.mass <= 0.0:
+                raise ExportError(
+                    f"body {_body_name(model, i)!r} (joint {model.names[i]!r}) has no mass: "
+                    "MuJoCo refuses a massless moving body; give the device's parts a mass"
+                )
+            full = inertia.inertia
+            ET.SubElement(
+                body,
+                "inertial",
+                pos=_vec(inertia.lever),
+                mass=_num(inertia.mass),
+                fullinertia=_vec(
+                    [full[0, 0], full[1, 1], full[2, 2], full[0, 1], full[0, 2], full[1, 2]]
+                ),
+            )
         iv = model.joints[i].idx_v
         joint = ET.SubElement(
             body,
             "joint",
             name=model.names[i],
             type=kind,
-            pos="0 0 0",
-            axis=_vec(axis),
+            pos=_vec(frame.translation),
+            axis=_vec(frame.rotation @ axis),
             armature=_num(model.armature[iv]),
             damping="0",
             limited="false",
@@ -190,27 +223,23 @@ def wearer_to_mjcf(
             # qfrc_passive = −k·(L − springref) = F0 + k·(L_ref − L)
             joint.set("stiffness", _num(k))
             joint.set("springref", _num(slides[iv].L_ref_m + f0 / k))
-        elements[i] = body
         for j in _children(model, i):
-            add_body(j)
+            add_joint(j)
 
     for i in _children(model, 0):
-        add_body(i)
+        add_joint(i)
 
-    named = set(wm.human.body_frame.values())  # type: ignore[attr-defined]
-    pins = {f for _, a, b in loop_sites(wm) for f in (a, b)}
-    for fid, frame in enumerate(model.frames):
-        if fid in named or frame.name in pins:
-            if frame.parentJoint == 0:
-                continue  # ground
-            site = ET.SubElement(elements[frame.parentJoint], "site", name=frame.name)
-            _set_pose(site, frame.placement)
-            site.set("size", "0.01")
-    # sites before child bodies (any order is valid MJCF; this reads better)
-    for element in elements.values():
-        for c in [c for c in element if c.tag == "body"]:
+    for fid in site_frames:
+        frame = model.frames[fid]
+        site = ET.SubElement(elements[frame.parentJoint], "site", name=frame.name, size="0.01")
+        _set_pose(site, offset[frame.parentJoint] * frame.placement)
+    # inertial first, then joints, sites, child bodies (the order MJCF reads best in)
+    order = {"inertial": 0, "joint": 1, "site": 2, "body": 3}
+    for element in {id(e): e for e in elements.values()}.values():
+        children = sorted(element, key=lambda c: order.get(c.tag, 4))
+        for c in list(element):
             element.remove(c)
-            element.append(c)
+        element.extend(children)
     if wm.legs:
         equality = ET.SubElement(root, "equality")
         for cname, a, b in loop_sites(wm):
@@ -297,8 +326,9 @@ def mujoco_wearer_moments(
     d = mujoco.MjData(m)
     model = wm.model
     qadr, vadr = _addresses(m, model)
+    # a ground load acts on the MuJoCo body that carries its human body's site
     bodies = {
-        b: _id(m, mujoco.mjtObj.mjOBJ_BODY, _body_name(model, model.frames[f].parentJoint))
+        b: int(m.site_bodyid[_id(m, mujoco.mjtObj.mjOBJ_SITE, model.frames[f].name)])
         for b, f in wm.human.body_frame.items()  # type: ignore[attr-defined]
         if model.frames[f].parentJoint != 0
     }
