@@ -49,9 +49,9 @@ class LegParams:
     k_N_per_mm: float = 2.0
     F0_N: float = 0.0
     k_study_opt_N_per_mm: float = 5.7995
-    k_max_N_per_mm: float = 20.0
-    F0_min_N: float = -200.0
-    F0_max_N: float = 200.0
+    k_max_N_per_mm: float = 30.0
+    F0_min_N: float = 0.0
+    F0_max_N: float = 500.0
     F_max_N: float = 1000.0
     a5_min_mm: float = 20.0
     a5_max_mm: float = 150.0
