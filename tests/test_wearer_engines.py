@@ -3,6 +3,10 @@
 MuJoCo: the combined model exported to MJCF (loops as connect equalities, ground loads as applied
 body wrenches); ``mj_inverse`` projected on the wearer's coordinates equals exo-pin's
 ``wearer_moments`` at the frames of a real walking trial.
+
+OpenSim: the wearer's ``.osim`` with the device's front chain and the load welded on (rear chain
+massless, spring off) and the augmented ground loads as a GRF file; OpenSim's InverseDynamicsTool
+on the trial's own motion, cutoff and time range equals exo-pin's moments.
 """
 
 from __future__ import annotations
@@ -121,3 +125,105 @@ def test_mjcf_errors(trial):
         wearer_to_mjcf(wm, inertia_floor_kgm2=0.0)
     with pytest.raises(ExportError, match="is the wearer's model file"):
         write_wearer_mjcf(wm, trial.human.path, overwrite=True)
+
+
+# --- OpenSim ---------------------------------------------------------------------------------
+
+
+def _run_opensim_id(trial, model_file, loads_file, out_dir):
+    """OpenSim's InverseDynamicsTool with the trial's motion, cutoff and time range."""
+    osim = pytest.importorskip("opensim")
+    from exo_pin.human.storage import read_storage
+
+    s = trial.id_result.setup
+    tool = osim.InverseDynamicsTool()
+    tool.setName("exo_check")
+    tool.setModelFileName(str(model_file))
+    tool.setCoordinatesFileName(str(s.coordinates_file))
+    tool.setExternalLoadsFileName(str(loads_file))
+    tool.setLowpassCutoffFrequency(s.lowpass_hz)
+    tool.setStartTime(float(trial.time_s[0]))
+    tool.setEndTime(float(trial.time_s[-1]))
+    excluded = osim.ArrayStr()
+    for name in s.forces_to_exclude or ("Muscles",):
+        excluded.append(name)
+    tool.setExcludedForces(excluded)
+    tool.setResultsDir(str(out_dir))
+    tool.setOutputGenForceFileName("exo_id.sto")
+    setup = out_dir / "exo_id_setup.xml"
+    tool.printToXML(str(setup))
+    assert osim.InverseDynamicsTool(str(setup)).run()
+    st = read_storage(out_dir / "exo_id.sto")
+    assert np.abs(st.time - trial.time_s).max() <= 1e-9  # the same frames
+    col = {lab.rsplit("_", 1)[0]: k for k, lab in enumerate(st.labels)}
+    return st.data[:, [col[c.name] for c in trial.human.coordinates]]
+
+
+@pytest.mark.parametrize("load_kg", [20.0, 0.0])
+def test_opensim_inverse_dynamics_with_the_front_chain_welded_on(trial, tmp_path, load_kg):
+    """OpenSim's ID on the exported model and loads equals exo-pin's moments for a device with a
+    massless rear chain, within 1e-6 of each column's peak (the issue asks 0.5 %; measured
+    ~1e-10), on all 151 frames; and the device visibly changes the moments."""
+    pytest.importorskip("opensim")
+    from exo_pin.wearer.osim_export import write_external_loads, write_wearer_osim
+
+    wm = build_wearer(trial.human, load_mount(), _massless_rear(_params()), load_kg=load_kg)
+    motion = follow(wm, trial.time_s, trial.q, trial.v, trial.a)
+    aug = augment(wm, trial.loads, added_wrench(wm, motion))
+    ref = wearer_moments(wm, motion, aug.loads).u
+    model_file = write_wearer_osim(wm, tmp_path / "wearer_with_exo.osim")
+    loads_file, _ = write_external_loads(tmp_path / "exo_grf.xml", trial.time_s, aug.loads)
+    u = _run_opensim_id(trial, model_file, loads_file, tmp_path)
+    assert _worst_relative(u, ref) <= 1e-6
+    # the check can fail: the device (and load) change the moments by several % of their peaks
+    bare = trial.id_result.forces
+    assert _worst_relative(bare, ref) > 0.02
+
+
+def test_osim_parts_carry_the_added_mass_and_momentum(trial):
+    """The parts written to OpenSim, rebuilt from the mount, carry the combined model's added
+    mass, and the same gravity moment about the ground origin at the reference pose."""
+    from exo_pin.wearer.osim_export import device_parts
+
+    wm = build_wearer(trial.human, load_mount(), _massless_rear(_params()), load_kg=20.0)
+    parts = device_parts(wm)
+    assert sum(p.mass_kg for p in parts) == pytest.approx(wm.added_mass_kg, rel=1e-12)
+    pose = trial.human.body_placements(np.zeros(trial.human.n))
+    first = sum(p.mass_kg * pose[p.body].act(p.com_m) for p in parts)
+    import pinocchio as pin
+
+    data = wm.added.createData()
+    q0 = follow(wm, np.zeros(1), np.zeros((1, trial.human.n)), *[np.zeros((1, trial.human.n))] * 2)
+    pin.centerOfMass(wm.added, data, q0.q[0])
+    assert np.allclose(first / wm.added_mass_kg, data.com[0], atol=1e-12, rtol=0)
+
+
+def test_osim_export_errors(trial, tmp_path):
+    from exo_pin.human.osim import PointLoad
+    from exo_pin.wearer.osim_export import grf_mot_text, write_external_loads, write_wearer_osim
+
+    wm = build_wearer(trial.human, load_mount(), _params())
+    with pytest.raises(
+        ExportError,
+        match=r"front chain only, but the rear chain has mass "
+        r"\(m5_kg = 3, m6_kg = 4, m7_cylinder_kg = 2, m7_rod_kg = 4\)",
+    ):
+        write_wearer_osim(wm, tmp_path / "x.osim")
+    wm = build_wearer(trial.human, load_mount(), _massless_rear(_params()))
+    with pytest.raises(ExportError, match="is the wearer's model file"):
+        write_wearer_osim(wm, trial.human.path, overwrite=True)
+    write_wearer_osim(wm, tmp_path / "x.osim")
+    with pytest.raises(ExportError, match=r"x.osim exists; pass overwrite=True"):
+        write_wearer_osim(wm, tmp_path / "x.osim")
+    f = np.array([0.0, 700.0, 0.0])
+    a, b = PointLoad("calcn_r", f, np.zeros(3)), PointLoad("calcn_l", f, np.zeros(3))
+    with pytest.raises(
+        ExportError,
+        match=r"frame 1: the loads act on \['calcn_l'\], but frame " r"0's on \['calcn_r'\]",
+    ):
+        grf_mot_text(np.array([0.0, 0.01]), [[a], [b]])
+    with pytest.raises(ExportError, match=r"t = 0.010000 s: non-finite ground load values"):
+        grf_mot_text(np.array([0.0, 0.01]), [[a], [PointLoad("calcn_r", f * np.nan, f)]])
+    write_external_loads(tmp_path / "g.xml", np.array([0.0]), [[a]])
+    with pytest.raises(ExportError, match=r"g.xml exists"):
+        write_external_loads(tmp_path / "g.xml", np.array([0.0]), [[a]])
