@@ -33,6 +33,32 @@ def add(sub: argparse._SubParsersAction) -> None:
         "--no-stroke-check", action="store_true", help="compute even where the CS leaves its stroke"
     )
     p.add_argument("--out", default="results", help="output folder (default results/)")
+    w = p.add_argument_group("the spring for walking, on the wearer (issue 11 §4)")
+    w.add_argument(
+        "--wearer",
+        default=None,
+        metavar="SETUP.xml",
+        help="an OpenSim ID setup "
+        "(model, motion, ground reactions): choose the spring on the wearer",
+    )
+    w.add_argument("--mount", default=None, help="mount TOML (default the shipped one)")
+    w.add_argument(
+        "--load-kg",
+        type=number_arg("kg"),
+        default=None,
+        help="carried load [kg] (default the mount's, 20 kg)",
+    )
+    w.add_argument(
+        "--coordinates",
+        default=None,
+        help="wearer coordinates (default hip_flexion_r,hip_flexion_l,knee_angle_r,"
+        "knee_angle_l; a prefix such as hip picks every match)",
+    )
+    w.add_argument(
+        "--linear",
+        action="store_true",
+        help="a spring that can pull (default on the wearer: compression-only)",
+    )
     p.set_defaults(func=run)
 
 
@@ -53,6 +79,10 @@ def run(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     vary = parse_vary(args.vary)
+    if args.wearer is not None:
+        from .optimise_wearer import run_wearer
+
+        return run_wearer(args, vary)
     weights = None
     if args.weights is not None:
         try:

@@ -1,0 +1,129 @@
+"""``exo-pin optimise --wearer SETUP.xml``: the CS spring chosen for walking, on the wearer."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ._args import pair
+
+
+def _table(rows: list[Any], unit: str) -> str:
+    """One line per load: the optimum, its value and the comparisons."""
+    head = (
+        f"{'load':>6} {'k N/mm':>8} {'F0 N':>7} {'a5 mm':>7} {'optimum':>9} {'no spring':>9} "
+        f"{'k=2':>9} {'k=5.7995':>9} {'IPOPT rel':>9}  on bounds"
+    )
+    lines = [f"objective in {unit}", head]
+    for o in rows:
+        r = o.record()
+        lines.append(
+            f"{o.load_kg:>4g}kg {o.k_N_per_m / 1000:8.3f} {o.F0_N:7.1f} {o.a5_mm:7.2f} "
+            f"{o.value:9.4f} {o.value_no_spring:9.4f} {o.at_study_k[2.0]:9.4f} "
+            f"{o.at_study_k[5.7995]:9.4f} {r['ipopt']['relative_difference']:9.1e}  "
+            f"{', '.join(o.on_bounds) or 'none (interior)'}"
+        )
+    return "\n".join(lines)
+
+
+def run_wearer(args: argparse.Namespace, vary: tuple[str, ...]) -> int:
+    """Run the wearer's spring design and write ``DIR/optimise.json``."""
+    import dataclasses
+    import json
+    import time
+    from pathlib import Path
+
+    from ..design.fixed_geometry import DesignBounds
+    from ..mechanism.params import load_params
+    from ..wearer.mount import load_mount
+    from ..wearer.spring_choice import LITERATURE_K_N_PER_MM, optimise_for_wearer
+    from ..wearer.spring_design import select_coordinates
+    from ..wearer.study import ASSUMPTIONS
+    from ..wearer.trial import load_trial
+
+    t0 = time.perf_counter()
+    print(f"[1/3] reading the trial and running the ID tool's steps: {args.wearer}", flush=True)
+    tr = load_trial(args.wearer)
+    mount = load_mount(args.mount) if args.mount else load_mount()
+    params = load_params(args.params) if args.params else load_params()
+    load = mount.load_kg if args.load_kg is None else mount.with_load(args.load_kg).load_kg
+    bounds = DesignBounds.from_params(params)
+    kb = pair(args.k_bounds, "--k-bounds", "N/mm")
+    if kb:
+        bounds = dataclasses.replace(bounds, k_min_N_per_m=kb[0] * 1000, k_max_N_per_m=kb[1] * 1000)
+    fb = pair(args.F0_bounds, "--F0-bounds", "N")
+    if fb:
+        bounds = dataclasses.replace(bounds, F0_min_N=fb[0], F0_max_N=fb[1])
+    if args.force_max is not None:
+        bounds = dataclasses.replace(bounds, F_max_N=args.force_max)
+    a5b = pair(args.a5_bounds, "--a5-bounds", "mm")
+    names = tuple(c.name for c in tr.human.coordinates)
+    wanted = None
+    if args.coordinates:
+        wanted = tuple(c.strip() for c in args.coordinates.split(",") if c.strip())
+    cols = select_coordinates(names, wanted)
+    compression_only = not args.linear
+    print("assumption: " + ASSUMPTIONS[0], flush=True)
+    results = []
+    for i, m in enumerate(dict.fromkeys((load, 0.0))):
+        print(
+            f"[2/3] optimising {', '.join(vary)} for the {args.objective} objective "
+            f"({'with the ' + format(m, 'g') + ' kg load' if m else 'without load'})",
+            flush=True,
+        )
+        results.append(
+            optimise_for_wearer(
+                tr.human, mount, params, tr.time_s, tr.q, tr.v, tr.a, tr.loads,
+                load_kg=m, objective=args.objective, columns=cols, vary=vary, bounds=bounds,
+                compression_only=compression_only, stroke_check=not args.no_stroke_check,
+                a5_bounds_mm=a5b, source=tr.source,
+                progress=lambda msg: print(f"      {msg}", flush=True),
+            )
+        )  # fmt: skip
+        _ = i
+    main = results[0]
+    record = main.record()
+    record["vary"] = list(vary)
+    record["source"] = {"setup": str(args.wearer), "motion": tr.source, "frames": len(tr.time_s)}
+    record["definition"] = (
+        "rms: sqrt of the mean over all frames and the chosen coordinates of the squared moment; "
+        "peak: max |moment|; work: the positive work sum_i of the integral of max(0, u_i*qdot_i) "
+        "over the frames (trapezoid); spring F = F0 + k*(L_ref - L)"
+        + (", compression-only (F >= 0)" if compression_only else "")
+    )
+    record["bounds"] = {
+        "k_N_per_mm": [bounds.k_min_N_per_m / 1000, bounds.k_max_N_per_m / 1000],
+        "F0_N": [bounds.F0_min_N, bounds.F0_max_N],
+        "F_max_N": bounds.F_max_N,
+    }
+    record["assumptions"] = list(ASSUMPTIONS)
+    if len(results) > 1:
+        record["without_load"] = results[1].record()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    print("[3/3] writing the record", flush=True)
+    path = out / "optimise.json"
+    path.write_text(json.dumps(record, indent=2) + "\n")
+    print()
+    print(f"the spring for walking on {tr.source}: {', '.join(main.problem.coordinates)}")
+    print(_table(results, main.unit))
+    lo, hi = LITERATURE_K_N_PER_MM
+    for o in results:
+        s = o.record()["sensitivity"]
+        k = o.k_N_per_m / 1000
+        where = "inside" if lo <= k <= hi else "outside"
+        print(
+            f"  {o.load_kg:g} kg: dJ/dk = {s['d_objective_dk_per_N_per_mm']:.4g} {o.unit} per N/mm;"
+            f" within 1 % of the optimum for k in [{s['k_within_1pct_N_per_mm'][0]:.2f}, "
+            f"{s['k_within_1pct_N_per_mm'][1]:.2f}] N/mm; k = {k:.3f} N/mm is {where} the "
+            f"{lo:g}-{hi:g} kN/m of passive-exoskeleton studies"
+        )
+        if o.stroke_limit_a5_mm is not None:
+            print(
+                f"  {o.load_kg:g} kg: the CS leaves its stroke for "
+                f"a5 > {o.stroke_limit_a5_mm:.2f} mm"
+            )
+    print()
+    print(f"wrote {path}")
+    print(f"done in {time.perf_counter() - t0:.1f} s")
+    return 0
