@@ -73,10 +73,12 @@ def test_exact_optimum_beats_every_grid_point(problem):
 def test_other_objectives_are_not_beaten_by_a_grid(problem, objective):
     res = optimise_spring(problem, objective)
     b = problem.bounds
+    x = problem.compression_m
     grid = [
         objective_value(problem, objective, k, f0)
         for k in np.linspace(b.k_min_N_per_m, b.k_max_N_per_m, 21)
         for f0 in np.linspace(b.F0_min_N, b.F0_max_N, 21)
+        if np.max(np.abs(f0 + k * x)) <= b.F_max_N  # admissible designs only
     ]
     # peak is solved exactly (epigraph); work is smoothed by ε = 1 W per sample and joint.
     slack = 1e-6 if objective == "peak" else 0.2
@@ -103,6 +105,7 @@ def test_compression_only_optimum_is_not_worse_than_its_grid(leg, gait):
         objective_value(p, "rms", k, f0)
         for k in np.linspace(0, b.k_max_N_per_m, 21)
         for f0 in np.linspace(b.F0_min_N, b.F0_max_N, 21)
+        if np.max(f0 + k * p.compression_m) <= b.F_max_N  # admissible designs only
     )
     assert res.objective_value <= grid + 0.05  # the smoothing (ε_F = 1 N) costs little
     assert np.all(p.torques(res.k_N_per_m, res.F0_N) == p.torques(res.k_N_per_m, res.F0_N))
