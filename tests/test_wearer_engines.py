@@ -12,6 +12,10 @@ on the trial's own motion, cutoff and time range equals exo-pin's moments.
 from __future__ import annotations
 
 import copy
+import importlib.util
+import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -130,29 +134,59 @@ def test_mjcf_errors(trial):
 # --- OpenSim ---------------------------------------------------------------------------------
 
 
+_OPENSIM_ID = """
+import json, sys
+import opensim as osim
+osim.Logger.setLevelString("error")
+a = json.loads(sys.argv[1])
+tool = osim.InverseDynamicsTool()
+tool.setName("exo_check")
+tool.setModelFileName(a["model"])
+tool.setCoordinatesFileName(a["coordinates"])
+tool.setExternalLoadsFileName(a["loads"])
+tool.setLowpassCutoffFrequency(a["lowpass_hz"])
+tool.setStartTime(a["t0"])
+tool.setEndTime(a["t1"])
+excluded = osim.ArrayStr()
+for name in a["exclude"]:
+    excluded.append(name)
+tool.setExcludedForces(excluded)
+tool.setResultsDir(a["out"])
+tool.setOutputGenForceFileName("exo_id.sto")
+tool.printToXML(a["out"] + "/exo_id_setup.xml")
+sys.exit(0 if osim.InverseDynamicsTool(a["out"] + "/exo_id_setup.xml").run() else 1)
+"""
+
+
 def _run_opensim_id(trial, model_file, loads_file, out_dir):
-    """OpenSim's InverseDynamicsTool with the trial's motion, cutoff and time range."""
-    osim = pytest.importorskip("opensim")
+    """OpenSim's InverseDynamicsTool with the trial's motion, cutoff and time range.
+
+    It runs in its own process: the opensim 4.6 wheel and the casadi wheel cannot share one
+    (either import order fails with an undefined casadi symbol), and other tests import casadi.
+    """
+    if importlib.util.find_spec("opensim") is None:
+        pytest.skip("opensim is not installed (pip install opensim==4.6, the dev extra)")
     from exo_pin.human.storage import read_storage
 
     s = trial.id_result.setup
-    tool = osim.InverseDynamicsTool()
-    tool.setName("exo_check")
-    tool.setModelFileName(str(model_file))
-    tool.setCoordinatesFileName(str(s.coordinates_file))
-    tool.setExternalLoadsFileName(str(loads_file))
-    tool.setLowpassCutoffFrequency(s.lowpass_hz)
-    tool.setStartTime(float(trial.time_s[0]))
-    tool.setEndTime(float(trial.time_s[-1]))
-    excluded = osim.ArrayStr()
-    for name in s.forces_to_exclude or ("Muscles",):
-        excluded.append(name)
-    tool.setExcludedForces(excluded)
-    tool.setResultsDir(str(out_dir))
-    tool.setOutputGenForceFileName("exo_id.sto")
-    setup = out_dir / "exo_id_setup.xml"
-    tool.printToXML(str(setup))
-    assert osim.InverseDynamicsTool(str(setup)).run()
+    args = {
+        "model": str(model_file),
+        "coordinates": str(s.coordinates_file),
+        "loads": str(loads_file),
+        "lowpass_hz": float(s.lowpass_hz),
+        "t0": float(trial.time_s[0]),
+        "t1": float(trial.time_s[-1]),
+        "exclude": list(s.forces_to_exclude or ("Muscles",)),
+        "out": str(out_dir),
+    }
+    run = subprocess.run(
+        [sys.executable, "-c", _OPENSIM_ID, json.dumps(args)],
+        cwd=out_dir,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
     st = read_storage(out_dir / "exo_id.sto")
     assert np.abs(st.time - trial.time_s).max() <= 1e-9  # the same frames
     col = {lab.rsplit("_", 1)[0]: k for k, lab in enumerate(st.labels)}
@@ -164,7 +198,6 @@ def test_opensim_inverse_dynamics_with_the_front_chain_welded_on(trial, tmp_path
     """OpenSim's ID on the exported model and loads equals exo-pin's moments for a device with a
     massless rear chain, within 1e-6 of each column's peak (the issue asks 0.5 %; measured
     ~1e-10), on all 151 frames; and the device visibly changes the moments."""
-    pytest.importorskip("opensim")
     from exo_pin.wearer.osim_export import write_external_loads, write_wearer_osim
 
     wm = build_wearer(trial.human, load_mount(), _massless_rear(_params()), load_kg=load_kg)

@@ -55,7 +55,13 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from .motion import WearerMotion
 
-__all__ = ["LOOP_PINS", "mujoco_wearer_moments", "wearer_to_mjcf", "write_wearer_mjcf"]
+__all__ = [
+    "LOOP_PINS",
+    "loop_sites",
+    "mujoco_wearer_moments",
+    "wearer_to_mjcf",
+    "write_wearer_mjcf",
+]
 
 LOOP_PINS = (("knee", "knee_device", "knee_body"), ("cs", "cs_device", "cs_body"))
 """The two pins of each device leg: name, the device's frame, the wearer's frame."""
