@@ -32,16 +32,26 @@ from exo_pin.wearer.study import SpringSetting
 from .conftest import SHARED
 
 SETUP = SHARED / "data" / "opensim" / "Gait10dof18musc" / "ID" / "walk_Setup_ID.xml"
+SETUP_3D = SHARED / "data" / "opensim" / "Gait2354_Simbody" / "subject01_Setup_InverseDynamics.xml"
 EVERY = 5  # every 5th frame of the trial's 151: 31 frames, stance and swing of both legs
+
+
+def _trial(setup):
+    if not setup.exists():
+        pytest.skip(f"shared OpenSim data not found at {setup} (../shared beside the project)")
+    from exo_pin.wearer.trial import load_trial
+
+    return load_trial(setup)
 
 
 @pytest.fixture(scope="module")
 def trial():
-    if not SETUP.exists():
-        pytest.skip(f"shared OpenSim data not found at {SETUP} (../shared beside the project)")
-    from exo_pin.wearer.trial import load_trial
+    return _trial(SETUP)
 
-    return load_trial(SETUP)
+
+@pytest.fixture(scope="module")
+def trial3d():
+    return _trial(SETUP_3D)
 
 
 def _params():
@@ -193,15 +203,19 @@ def _run_opensim_id(trial, model_file, loads_file, out_dir):
     return st.data[:, [col[c.name] for c in trial.human.coordinates]]
 
 
-@pytest.mark.parametrize("load_kg", [20.0, 0.0])
-def test_opensim_inverse_dynamics_with_the_front_chain_welded_on(trial, tmp_path, load_kg):
+@pytest.mark.parametrize(
+    ("model", "load_kg"), [("Gait10dof18musc", 20.0), ("Gait10dof18musc", 0.0), ("Gait2354", 20.0)]
+)
+def test_opensim_inverse_dynamics_with_the_front_chain_welded_on(request, tmp_path, model, load_kg):
     """OpenSim's ID on the exported model and loads equals exo-pin's moments for a device with a
     massless rear chain, within 1e-6 of each column's peak (the issue asks 0.5 %; measured
-    ~1e-10), on all 151 frames; and the device visibly changes the moments."""
+    1e-10 planar, 4e-8 on the 3-D Gait2354), on every frame; the device changes the moments."""
     from exo_pin.wearer.osim_export import write_external_loads, write_wearer_osim
 
+    trial = request.getfixturevalue("trial" if model == "Gait10dof18musc" else "trial3d")
     wm = build_wearer(trial.human, load_mount(), _massless_rear(_params()), load_kg=load_kg)
-    motion = follow(wm, trial.time_s, trial.q, trial.v, trial.a)
+    # the 3-D trial over-extends the CS (a stroke question, not a dynamics one: no rear mass)
+    motion = follow(wm, trial.time_s, trial.q, trial.v, trial.a, stroke_check=False)
     aug = augment(wm, trial.loads, added_wrench(wm, motion))
     ref = wearer_moments(wm, motion, aug.loads).u
     model_file = write_wearer_osim(wm, tmp_path / "wearer_with_exo.osim")
