@@ -12,12 +12,12 @@ import sys
 from collections.abc import Sequence
 
 from ..errors import ExoPinError, StrokeError
-from . import export, gait, optimise, torques, urdf, view, workspace
+from . import export, gait, optimise, torques, urdf, view, wearer, workspace
 from . import id as id_
 
 __all__ = ["build_parser", "main"]
 
-_COMMANDS = (urdf, workspace, gait, torques, optimise, export, view, id_)
+_COMMANDS = (urdf, workspace, gait, torques, optimise, export, view, id_, wearer)
 
 
 def build_parser() -> argparse.ArgumentParser:
