@@ -23,8 +23,10 @@ format: setup
 	$(VENV)/bin/ruff format exo_pin tests bench
 	$(VENV)/bin/ruff check --fix exo_pin tests bench
 
+# Two pytest processes: the opensim wheel cannot share one with casadi (see tests/conftest.py).
 test: lint
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q --part core
+	$(PY) -m pytest -q --part opensim
 
 bench: setup
 	$(PY) bench/run.py

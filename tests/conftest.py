@@ -35,6 +35,12 @@ def pytest_addoption(parser: pytest.Parser) -> None:
         metavar="DIR",
         help=f"the shared data folder (default: ${SHARED_ENV}, else ../shared beside the project)",
     )
+    parser.addoption(
+        "--part",
+        choices=("core", "opensim"),
+        default="core",
+        help="core: every test but those using the opensim wheel (default); opensim: only those",
+    )
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -78,3 +84,28 @@ def central_difference(f, x: np.ndarray, h: float = 1e-6) -> np.ndarray:
         e.flat[i] = h
         cols.append((np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * h))
     return np.stack(cols, axis=-1)
+
+
+# The opensim 4.6 wheel bundles its own libcasadi (for Moco), which clashes with the casadi
+# wheel's: whichever is imported second fails with an undefined symbol. Tests that use OpenSim as
+# the reference therefore run in a pytest process of their own: `make test` runs
+# `pytest --part core` then `pytest --part opensim`; tests/test_workarounds.py says when the split
+# is no longer needed.
+_OPENSIM_MARKS = ('importorskip("opensim"', "import opensim", "human_reference")
+
+
+def uses_opensim(path: Path) -> bool:
+    """Whether a test module imports the opensim wheel (directly or through human_reference)."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError:
+        return False
+    return any(m in text for m in _OPENSIM_MARKS)
+
+
+def pytest_ignore_collect(collection_path, config):
+    path = Path(collection_path)
+    if path.suffix != ".py" or not path.name.startswith("test_"):
+        return None
+    part = config.getoption("--part")
+    return (part == "core") == uses_opensim(path) or None

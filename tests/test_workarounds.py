@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
 from exo_pin.dynamics.simulate import ForwardDynamics
 from exo_pin.mechanism.closure import solve_closure
@@ -56,3 +57,23 @@ def test_constraint_jacobian_is_stale_without_calc(leg):
     fresh = pin.getConstraintJacobian(leg.model, data, cm, cd)
     message = "getConstraintJacobian now refreshes itself: the calc-first rule can be dropped"
     assert np.max(np.abs(stale - fresh)) > 1e-3, message
+
+
+def test_opensim_and_casadi_wheels_still_cannot_share_a_process():
+    """opensim 4.6 bundles a libcasadi that clashes with casadi 3.8.2's: when this test fails,
+    both import in one process and `make test` no longer needs its two pytest runs."""
+    import subprocess
+    import sys
+
+    try:
+        import importlib.util
+
+        if importlib.util.find_spec("opensim") is None:
+            pytest.skip("the opensim wheel (dev extra) is not installed")
+    except ValueError:
+        pass
+    code = "import casadi, opensim"
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert (
+        run.returncode != 0 and "undefined symbol" in run.stderr
+    ), "casadi and opensim now import together: drop the --part split (Makefile, tests/conftest.py)"
