@@ -33,14 +33,14 @@ TORQUE_PARAMS = [*GEOMETRY, *MOVING_MASSES, "k_N_per_mm", "F0_N", "g_m_s2"]
 BASE_MASSES = ["m_b_kg", "m1_kg"]  # the fixed post-support: no torque, but the model's base
 # (parameter, new value, other changes to the base file, design variables, active bound)
 BOUNDS = [
-    ("k_max_N_per_mm", 8.0, {}, ("k", "F0"), "k <= k_max"),
+    ("k_max_N_per_mm", 4.0, {}, ("k", "F0"), "k <= k_max"),
     ("F0_min_N", -230.0, {}, ("k", "F0"), "F0 >= F0_min"),
     ("F0_max_N", -500.0, {"F0_min_N": -1000.0}, ("k", "F0"), "F0 <= F0_max"),
     ("F_max_N", 150.0, {}, ("k", "F0"), "|F| <= F_max"),
     ("a5_min_mm", 40.0, {}, ("k", "F0", "a5"), "a5 >= a5_min"),
-    ("a5_max_mm", 30.0, {"a5_mm": 25.0}, ("k", "F0", "a5"), "a5 <= a5_max"),
 ]
-STUDY_POINT = ["k_study_opt_N_per_mm"]
+# a5_max_mm: with the physical bounds the a5 optimum sits on a5_min on the default gait
+STUDY_POINT = ["k_study_opt_N_per_mm", "a5_max_mm"]
 
 
 @pytest.fixture(scope="module")

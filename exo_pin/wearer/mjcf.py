@@ -38,16 +38,13 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ..export.mjcf import (
-    DEFAULT_INERTIA_FLOOR_KGM2,
-    DEFAULT_TIMESTEP_S,
-    ExportError,
-    _joint_kind_axis,
-    _num,
-    _principal_moments,
-    _set_pose,
-    _vec,
-)
+from ..errors import ExportError
+from ..export.mjcf import DEFAULT_INERTIA_FLOOR_KGM2, DEFAULT_TIMESTEP_S
+from ..export.tree import joint_kind_axis as _joint_kind_axis
+from ..export.tree import num as _num
+from ..export.tree import principal_moments as _principal_moments
+from ..export.tree import set_pose as _set_pose
+from ..export.tree import vec as _vec
 from .device import WearerModel
 
 if TYPE_CHECKING:  # pragma: no cover

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ..export.mjcf import ExportError
+from ..errors import ExportError
 from .device import WearerModel
 
 __all__ = [

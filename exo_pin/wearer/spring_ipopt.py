@@ -1,7 +1,7 @@
 """IPOPT on the wearer's spring design, the cross-check of :func:`spring_design.exact_optimum`.
 
 The compression-only law is smoothed for IPOPT as ``F = ½·(f + sqrt(f² + ε_F²))`` with
-``ε_F`` = :data:`exo_pin.design.fixed_geometry.FORCE_SMOOTHING_N` (1 N), the positive part of
+``ε_F`` = :data:`exo_pin.design.objectives.FORCE_SMOOTHING_N` (1 N), the positive part of
 the ``work`` objective as ``½·(p + sqrt(p² + ε_W²))`` (``ε_W`` = 1 W), and ``peak`` is posed in
 epigraph form. IPOPT starts from a few points of the box and the best exact (unsmoothed)
 objective is kept; the caller compares it with the exact optimum.
@@ -14,7 +14,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..design.fixed_geometry import FORCE_SMOOTHING_N, WORK_SMOOTHING_W, _captured_solve
+from ..design.objectives import FORCE_SMOOTHING_N, WORK_SMOOTHING_W
+from ..design.solver import captured as _captured_solve
 from ..errors import OptimisationError, ParameterError
 from .spring_design import OBJECTIVES, WearerDesignProblem
 
