@@ -33,7 +33,7 @@ class ExoPinError(Exception):
 class ParameterError(ExoPinError, ValueError):
     """A parameter is missing, non-numeric or outside its allowed range."""
 
-    hint = "the message names the parameter and its allowed range"
+    hint = ""  # the message names the parameter, its value and its allowed range
 
 
 class ModelFileError(ExoPinError):
@@ -148,7 +148,7 @@ class UnknownFrameError(ExoPinError, ValueError):
         known: the names that do exist.
     """
 
-    hint = "use one of the names listed"
+    hint = ""  # the message lists the names that exist
 
     def __init__(self, kind: str, key: object, known: Sequence[str]) -> None:
         self.kind = kind
@@ -193,7 +193,7 @@ class OutputExistsError(ExoPinError, FileExistsError):
 class ExportError(ExoPinError):
     """The mechanism cannot be exported, or the export would overwrite a file."""
 
-    hint = "export another mechanism file, or write to another file name"
+    hint = ""  # the message says what cannot be exported, or how to overwrite
 
 
 class ViewerError(ExoPinError, RuntimeError):

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from exo_pin.mechanism.leg import load_leg
+from exo_pin.mechanism.leg import Leg, load_leg
 from exo_pin.mechanism.model import Mechanism, load_mechanism
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
@@ -44,7 +44,7 @@ def pytest_configure(config: pytest.Config) -> None:
 
 
 @pytest.fixture(scope="session")
-def leg() -> Mechanism:
+def leg() -> Leg:
     return load_leg()
 
 

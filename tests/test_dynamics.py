@@ -10,10 +10,10 @@ from exo_pin.dynamics.inverse import (
     Trajectory,
     close_trajectory,
     inverse_dynamics,
-    leg_torques,
     passive_forces,
     work_per_joint,
 )
+from exo_pin.dynamics.leg_torques import leg_torques
 from exo_pin.dynamics.simulate import ForwardDynamics, simulate
 from exo_pin.dynamics.spring import SpringLaw
 from exo_pin.errors import ClosureError, ParameterError, StrokeError

@@ -20,6 +20,7 @@ from exo_pin.cli import main
 from exo_pin.errors import ExportError
 from exo_pin.export.mjcf import mechanism_to_mjcf, write_mjcf
 from exo_pin.mechanism.closure import MotionSolution, dependent_motion, solve_closure
+from exo_pin.mechanism.leg import Leg
 from exo_pin.mechanism.model import Mechanism
 
 from .mujoco_checks import mujoco_addresses, mujoco_null_space, mujoco_projected_torques
@@ -42,7 +43,7 @@ def mech(request: pytest.FixtureRequest) -> Mechanism:
 
 
 def _actuated_box(mech: Mechanism) -> tuple[np.ndarray, np.ndarray]:
-    if mech.params is not None:  # the leg: ±20° and a flexed knee (θ3 ≥ 0)
+    if isinstance(mech, Leg):  # the leg: ±20° and a flexed knee (θ3 ≥ 0)
         return np.radians([-20.0, -20.0, 0.0, -20.0]), np.radians([20.0, 20.0, 20.0, 20.0])
     n = len(mech.actuated)  # the four-bar's crank turns fully
     return np.full(n, -np.pi), np.full(n, np.pi)

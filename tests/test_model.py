@@ -9,7 +9,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exo_pin.errors import ModelFileError
+from exo_pin.errors import ModelFileError, UnknownFrameError
 from exo_pin.mechanism.leg import LEG_JOINTS, load_leg, study_from_leg_q
 from exo_pin.mechanism.model import load_mechanism
 from exo_pin.mechanism.params import LegParams
@@ -29,7 +29,9 @@ def test_leg_contents(leg):
     # The index map agrees with Pinocchio's own (never the declaration order).
     for name in LEG_JOINTS:
         assert leg.idx_q(name) == leg.model.joints[leg.model.getJointId(name)].idx_q
-    with pytest.raises(KeyError, match="no joint 'shin'"):
+    with pytest.raises(
+        UnknownFrameError, match="no joint 'shin' in the model; known joints: 'rear_hip', "
+    ):
         leg.idx_q("shin")
 
 
@@ -49,7 +51,7 @@ def test_fourbar_fixture(fourbar):
     assert fourbar.actuated == ("crank",)
     assert fourbar.passive == ("coupler", "rocker")
     assert fourbar.n_constraints == 2
-    assert fourbar.params is None
+    assert not hasattr(fourbar, "params")  # a generic mechanism carries no leg parameters
 
 
 def _copy_fourbar(tmp_path, edit=None):

@@ -42,4 +42,4 @@ def test_ci_checks_the_wheel():
     run = (ROOT / ".ci" / "run").read_text()
     wheel = (ROOT / ".ci" / "wheel").read_text()
     assert ".ci/wheel" in run
-    assert "check_wheel.py" in wheel and "exo-pin\" torques" in wheel and "exo-pin\" gait" in wheel
+    assert "check_wheel.py" in wheel and 'exo-pin" torques' in wheel and 'exo-pin" gait' in wheel

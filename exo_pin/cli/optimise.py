@@ -67,7 +67,6 @@ def run(args: argparse.Namespace) -> int:
     )
     gait = load_gait_input(args.gait, side=args.side)
     mech = load_leg(args.params)
-    assert mech.params is not None
     bounds = DesignBounds.from_params(mech.params)
     kb = pair(args.k_bounds, "--k-bounds", "N/mm")
     if kb:

@@ -71,11 +71,10 @@ def run(args: argparse.Namespace) -> int:
     gait = load_gait_input(args.gait, side=args.side)
     mech = load_leg(args.params)
     params = mech.params
-    assert params is not None
     k = params.k_N_per_mm if args.stiffness is None else args.stiffness
     f0 = params.F0_N if args.preload is None else args.preload
     spring = SpringLaw.from_user(
-        k, f0, float(mech.spring_reference_length_m), compression_only=args.compression_only
+        k, f0, mech.reference_length_m, compression_only=args.compression_only
     )
     n = DEFAULT_SAMPLES if args.samples is None else args.samples
     print(f"[2/4] closing the loops and solving the torques at {n} samples", flush=True)

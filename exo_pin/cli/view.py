@@ -61,10 +61,9 @@ def view_trajectory(args: argparse.Namespace) -> tuple[object, object, object, o
 
     mech = load_leg()
     params = mech.params
-    assert params is not None
     k = params.k_N_per_mm if args.stiffness is None else args.stiffness
     gait = load_gait_input(args.gait, side=args.side)
-    spring = SpringLaw.from_user(k, params.F0_N, float(mech.spring_reference_length_m))
+    spring = SpringLaw.from_user(k, params.F0_N, mech.reference_length_m)
     study = run_torque_study(
         gait, spring, n_samples=args.samples, mech=mech, check_stroke=not args.no_stroke_check
     )

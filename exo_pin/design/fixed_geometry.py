@@ -24,9 +24,10 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from ..dynamics.inverse import TorqueResult, spring_lever
+from ..dynamics.inverse import spring_lever
+from ..dynamics.leg_torques import TorqueResult
 from ..errors import ParameterError
-from ..mechanism.model import Mechanism
+from ..mechanism.leg import Leg
 from ..mechanism.params import LegParams
 from .objectives import FORCE_SMOOTHING_N, ObjectiveName, get_objective, smooth_pos
 from .solver import active_bounds, solve_nlp
@@ -106,7 +107,7 @@ class DesignProblem:
 
 
 def design_problem(
-    mech: Mechanism,
+    mech: Leg,
     result: TorqueResult,
     period_s: float,
     *,
@@ -114,7 +115,6 @@ def design_problem(
     bounds: DesignBounds | None = None,
 ) -> DesignProblem:
     """Collect the affine data of the torques from one torque computation."""
-    assert mech.params is not None
     w = np.ones(4) if weights is None else np.asarray(weights, dtype=float)
     if w.shape != (4,) or np.any(w < 0) or not np.any(w > 0):
         raise ParameterError(f"weights must be 4 numbers >= 0, not all 0; got {weights!r}")

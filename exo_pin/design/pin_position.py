@@ -24,9 +24,9 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from ..dynamics.inverse import TorqueResult
+from ..dynamics.leg_torques import TorqueResult
 from ..errors import ParameterError
-from ..mechanism.model import Mechanism
+from ..mechanism.leg import Leg
 from ..symbolic.mirror import build_symbolic
 from .fixed_geometry import DesignBounds
 from .objectives import FORCE_SMOOTHING_N, ObjectiveName, get_objective, smooth_pos
@@ -62,16 +62,16 @@ class GeometryDesignResult:
     spring_length_m: NDArray[np.float64]
 
 
-def _sample_function(mech: Mechanism, compression_only: bool) -> ca.Function:
+def _sample_function(mech: Leg, compression_only: bool) -> ca.Function:
     """Per-sample residuals (20) and outputs, as one SX function."""
     model = mech.model
     nv = model.nv
     sym = build_symbolic(model)
     aidx, pidx = list(mech.actuated_idx), list(mech.passive_idx)
-    s_idx = mech.idx_q(mech.spring_joint or "cs_slide")
+    s_idx = mech.idx_q(mech.names.cs_slide)
     rows = list(mech.plane_rows)
     names = [lp.name for lp in mech.loops]
-    knee_cm = mech.constraint_models[names.index("knee_pin")]
+    knee_cm = mech.constraint_models[names.index(mech.names.knee_pin)]
     knee = sym.closure([knee_cm])
 
     qa, va, aa = (ca.SX.sym(n, len(aidx)) for n in ("qa", "va", "aa"))
@@ -88,8 +88,8 @@ def _sample_function(mech: Mechanism, compression_only: bool) -> ca.Function:
         return ca.vertcat(*parts)
 
     q, v, a = assemble(qa, qp), assemble(va, vp), assemble(aa, ap)
-    p_knee, r_knee = sym.frame_placement("knee")(q)
-    p_rod, _ = sym.frame_placement("cs_pin_rod")(q)
+    p_knee, r_knee = sym.frame_placement(mech.names.knee_frame)(q)
+    p_rod, _ = sym.frame_placement(mech.names.cs_rod_frame)(q)
     p_a5 = p_knee + r_knee @ ca.vertcat(0, 0, -a5)
     r_cs = (p_a5 - p_rod)[rows]
     j_cs = ca.jacobian(r_cs, q)
@@ -117,7 +117,7 @@ def _sample_function(mech: Mechanism, compression_only: bool) -> ca.Function:
 
 
 def optimise_spring_and_pin(
-    mech: Mechanism,
+    mech: Leg,
     result: TorqueResult,
     period_s: float,
     *,
@@ -135,7 +135,6 @@ def optimise_spring_and_pin(
     """
     obj_def = get_objective(objective)
     p = mech.params
-    assert p is not None
     b = bounds or DesignBounds.from_params(p)
     lo5, hi5 = a5_bounds_m or (p.a5_min_mm / 1000.0, p.a5_max_mm / 1000.0)
     if not lo5 <= hi5:
@@ -201,8 +200,8 @@ def optimise_spring_and_pin(
     opti.set_initial(U, result.tau_Nm.T)
     lam0 = np.hstack(
         [
-            np.stack([result.knee_pin_force_N[:, 0], -result.knee_pin_force_N[:, 1]], axis=1),
-            np.stack([result.cs_pin_force_N[:, 0], -result.cs_pin_force_N[:, 1]], axis=1),
+            mech.world_xz(result.knee_pin_force_N),
+            mech.world_xz(result.cs_pin_force_N),
         ]
     )
     opti.set_initial(LAM, lam0.T)

@@ -18,9 +18,9 @@ from numpy.typing import NDArray
 
 from ..dynamics.spring import SpringLaw
 from ..errors import ParameterError
-from ..mechanism.leg import load_leg
-from ..mechanism.model import Mechanism
+from ..mechanism.leg import Leg, load_leg
 from ..study.torques import DEFAULT_SAMPLES, GaitInput, run_torque_study
+from ..vocabulary import HUMAN_JOINTS
 from .fixed_geometry import (
     DesignBounds,
     DesignProblem,
@@ -118,7 +118,7 @@ def run_spring_design(
     weights: NDArray[np.float64] | None = None,
     bounds: DesignBounds | None = None,
     a5_bounds_m: tuple[float, float] | None = None,
-    mech: Mechanism | None = None,
+    mech: Leg | None = None,
     check_stroke: bool = True,
 ) -> SpringDesignStudy:
     """Optimise the spring over a gait and compare with the study's stiffnesses.
@@ -138,11 +138,10 @@ def run_spring_design(
     """
     mech = mech if mech is not None else load_leg()
     p = mech.params
-    assert p is not None
     b = bounds or DesignBounds.from_params(p)
     if "F0" not in vary:
         b = replace(b, F0_min_N=p.F0_N, F0_max_N=p.F0_N)
-    L_ref = float(mech.spring_reference_length_m)
+    L_ref = mech.reference_length_m
     spring = SpringLaw.from_user(p.k_N_per_mm, p.F0_N, L_ref, compression_only=compression_only)
     study = run_torque_study(
         gait, spring, n_samples=n_samples, mech=mech, check_stroke=check_stroke
@@ -172,7 +171,7 @@ def run_spring_design(
         spring_opt = SpringLaw.from_user(
             k_opt / 1000,
             f0_opt,
-            float(mech_opt.spring_reference_length_m),
+            mech_opt.reference_length_m,
             compression_only=compression_only,
         )
         study_opt = run_torque_study(
@@ -198,7 +197,7 @@ def run_spring_design(
     u_opt = curve_problem.torques(k_opt, f0_opt)
     u0 = problem.u0_Nm
     change = {}
-    for i, name in enumerate(("waist", "hip", "knee", "ankle")):
+    for i, name in enumerate(HUMAN_JOINTS):
         r0 = float(np.sqrt(np.mean(u0[:, i] ** 2)))
         r1 = float(np.sqrt(np.mean(u_opt[:, i] ** 2)))
         change[name] = None if r0 == 0 else 100.0 * (r1 - r0) / r0

@@ -22,18 +22,18 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ClosureError, ExoPinError
 from ..mechanism.closure import dependent_motion, loop_jacobian, solve_closure
-from ..mechanism.leg import study_from_leg_q
 from ..mechanism.model import Mechanism
 from .spring import SpringLaw
 
 __all__ = [
     "ClosedMotion",
-    "TorqueResult",
     "Trajectory",
     "close_trajectory",
+    "constraint_matrix",
+    "constraint_system",
     "inverse_dynamics",
-    "leg_torques",
     "passive_forces",
+    "solve_system",
     "spring_lever",
     "work_per_joint",
 ]
@@ -125,28 +125,31 @@ def passive_forces(mech: Mechanism, spring: SpringLaw | None, q: ArrayLike) -> N
     return tau
 
 
-def _system(
-    mech: Mechanism,
-    Q: NDArray[np.float64],
-    V: NDArray[np.float64] | None = None,
-    A: NDArray[np.float64] | None = None,
-) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
-    """``[S Jᵀ]`` per sample ``(N, nv, nv)`` and, given ``V`` and ``A``, ``rnea`` ``(N, nv)``."""
+def constraint_matrix(mech: Mechanism, Q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``[S Jᵀ]`` per sample, ``(N, nv, nv)``: the actuated selection and the loop Jacobian."""
     n, nv = Q.shape
     aidx = mech.actuated_idx
     n_act = aidx.size
     lhs = np.zeros((n, nv, nv))
     lhs[:, aidx, np.arange(n_act)] = 1.0
-    rnea = None if V is None or A is None else np.empty((n, nv))
-    model, data = mech.model, mech.new_data()
+    data = mech.new_data()
     for i in range(n):
-        if rnea is not None:
-            rnea[i] = pin.rnea(model, data, Q[i], V[i], A[i])  # type: ignore[index]
         lhs[i, :, n_act:] = loop_jacobian(mech, Q[i], data).T
-    return lhs, rnea
+    return lhs
 
 
-def _solve(lhs: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+def constraint_system(
+    mech: Mechanism, Q: NDArray[np.float64], V: NDArray[np.float64], A: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``[S Jᵀ]`` per sample ``(N, nv, nv)`` and ``rnea(q, v, a)`` ``(N, nv)``."""
+    model, data = mech.model, mech.new_data()
+    rnea = np.empty(Q.shape)
+    for i in range(Q.shape[0]):
+        rnea[i] = pin.rnea(model, data, Q[i], V[i], A[i])
+    return constraint_matrix(mech, Q), rnea
+
+
+def solve_system(lhs: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[np.float64]:
     """Solve ``lhs·x = rhs`` per sample, ``rhs`` ``(N, nv, k)``."""
     try:
         return np.linalg.solve(lhs, rhs)
@@ -180,11 +183,10 @@ def inverse_dynamics(
     Q = np.atleast_2d(np.asarray(q, dtype=float))
     V = np.atleast_2d(np.asarray(v, dtype=float))
     A = np.atleast_2d(np.asarray(a, dtype=float))
-    lhs, rhs = _system(mech, Q, V, A)
-    assert rhs is not None
+    lhs, rhs = constraint_system(mech, Q, V, A)
     if tau_passive is not None:
         rhs = rhs - np.atleast_2d(np.asarray(tau_passive, dtype=float))
-    sol = _solve(lhs, rhs[..., None])[..., 0]
+    sol = solve_system(lhs, rhs[..., None])[..., 0]
     n_act = len(mech.actuated)
     u, lam = sol[:, :n_act], sol[:, n_act:]
     if np.ndim(q) == 1:
@@ -202,63 +204,10 @@ def spring_lever(mech: Mechanism, q: ArrayLike) -> NDArray[np.float64]:
     if mech.spring_joint is None:
         raise ExoPinError("the mechanism declares no spring joint")
     Q = np.atleast_2d(np.asarray(q, dtype=float))
-    lhs, _ = _system(mech, Q)
+    lhs = constraint_matrix(mech, Q)
     rhs = np.zeros((*Q.shape, 1))
     rhs[:, mech.idx_q(mech.spring_joint), 0] = 1.0
-    return _solve(lhs, rhs)[:, : len(mech.actuated), 0]
-
-
-@dataclass(frozen=True)
-class TorqueResult:
-    """The driving torques of the leg over a trajectory, in the study's conventions (SI).
-
-    Attributes:
-        trajectory: the human-joint motion that was imposed.
-        motion: all joints' ``q, v, a`` (URDF coordinates).
-        spring: the spring law used.
-        alpha_rad, beta_rad, beta1_rad: the rear-chain angles [rad].
-        spring_length_m, spring_compression_m: ``L`` and ``x = L_ref − L`` [m].
-        spring_force_N: the spring force along the strut (> 0 pushes ``A5`` away from ``A6``).
-        spring_slack: where a compression-only spring carries no load.
-        spring_speed_m_s: ``dL/dt``, the CS extension rate [m/s].
-        tau_Nm, tau_nospring_Nm: human-joint torques with and without the spring, ``(N, 4)``.
-        knee_pin_force_N, cs_pin_force_N: force of the rear chain on the front chain at each
-            pin, study axes ``(x forward, y down)``, ``(N, 2)``; with the spring.
-        knee_pin_force_nospring_N, cs_pin_force_nospring_N: the same without the spring.
-    """
-
-    trajectory: Trajectory
-    motion: ClosedMotion
-    spring: SpringLaw
-    alpha_rad: NDArray[np.float64]
-    beta_rad: NDArray[np.float64]
-    beta1_rad: NDArray[np.float64]
-    spring_length_m: NDArray[np.float64]
-    spring_compression_m: NDArray[np.float64]
-    spring_force_N: NDArray[np.float64]
-    spring_slack: NDArray[np.bool_]
-    spring_speed_m_s: NDArray[np.float64]
-    tau_Nm: NDArray[np.float64]
-    tau_nospring_Nm: NDArray[np.float64]
-    knee_pin_force_N: NDArray[np.float64]
-    cs_pin_force_N: NDArray[np.float64]
-    knee_pin_force_nospring_N: NDArray[np.float64]
-    cs_pin_force_nospring_N: NDArray[np.float64]
-
-    @property
-    def power_W(self) -> NDArray[np.float64]:
-        """Joint powers ``τ_i·θ̇_i`` with the spring [W], ``(N, 4)``."""
-        return self.tau_Nm * self.trajectory.v_act
-
-    @property
-    def power_nospring_W(self) -> NDArray[np.float64]:
-        """Joint powers without the spring [W], ``(N, 4)``."""
-        return self.tau_nospring_Nm * self.trajectory.v_act
-
-    @property
-    def spring_power_W(self) -> NDArray[np.float64]:
-        """Power the spring delivers to the mechanism, ``F·dL/dt`` [W]."""
-        return self.spring_force_N * self.spring_speed_m_s
+    return solve_system(lhs, rhs)[:, : len(mech.actuated), 0]
 
 
 def _cycle_weights(time_s: NDArray[np.float64], period_s: float | None) -> NDArray[np.float64]:
@@ -282,66 +231,3 @@ def work_per_joint(
     """
     w = _cycle_weights(time_s, period_s)[:, None]
     return (np.maximum(power_W, 0) * w).sum(axis=0), (np.minimum(power_W, 0) * w).sum(axis=0)
-
-
-def leg_torques(
-    mech: Mechanism, traj: Trajectory, spring: SpringLaw, *, check_limits: bool = True
-) -> TorqueResult:
-    """The human-joint torques of the leg over a trajectory, with and without the spring.
-
-    Args:
-        mech: the leg (from :func:`exo_pin.mechanism.model.load_leg`).
-        traj: ``θ1…θ4`` and their derivatives (study conventions; the leg's URDF coordinates of
-            the human joints are the study's angles).
-        spring: the CS spring law.
-        check_limits: stop when the CS leaves its stroke.
-
-    Raises:
-        ClosureError: the gait leaves the workspace (names the time and the angles).
-    """
-    if mech.spring_joint is None:
-        raise ExoPinError("the mechanism declares no spring joint; leg_torques needs the leg")
-    motion = close_trajectory(mech, traj, check_limits=check_limits)
-    # One system for both: [S Jᵀ][u0; λ0] = rnea and [S Jᵀ][c; μ] = e_spring, then
-    # with the spring (u; λ) = (u0; λ0) − F·(c; μ), exactly (the system is linear).
-    lhs, rnea = _system(mech, motion.q, motion.v, motion.a)
-    assert rnea is not None
-    e_spring = np.zeros_like(rnea)
-    e_spring[:, mech.idx_q(mech.spring_joint)] = 1.0
-    sol = _solve(lhs, np.stack([rnea, e_spring], axis=-1))
-    n_act = len(mech.actuated)
-    force = spring.force(motion.q[:, mech.idx_q(mech.spring_joint)])
-    with_spring = sol[..., 0] - force[:, None] * sol[..., 1]
-    u0, lam0 = sol[:, :n_act, 0], sol[:, n_act:, 0]
-    u, lam = with_spring[:, :n_act], with_spring[:, n_act:]
-    study = study_from_leg_q(motion.q, mech)
-    length = study["spring_length_m"]
-
-    if mech.plane_rows != (0, 2):
-        raise ExoPinError("the leg's loops must lie in the x-z plane")
-
-    def pin_force(lam_: NDArray[np.float64], k: int) -> NDArray[np.float64]:
-        # (x, z) world components → the study's (x, y) = (x, −z).
-        return np.stack([lam_[:, 2 * k], -lam_[:, 2 * k + 1]], axis=1)
-
-    names = [lp.name for lp in mech.loops]
-    knee, cs = names.index("knee_pin"), names.index("cs_pin")
-    return TorqueResult(
-        trajectory=traj,
-        motion=motion,
-        spring=spring,
-        alpha_rad=study["alpha_rad"],
-        beta_rad=study["beta_rad"],
-        beta1_rad=study["beta1_rad"],
-        spring_length_m=length,
-        spring_compression_m=spring.reference_length_m - length,
-        spring_force_N=force,
-        spring_slack=spring.slack(length),
-        spring_speed_m_s=motion.v[:, mech.idx_q(mech.spring_joint)],
-        tau_Nm=u,
-        tau_nospring_Nm=u0,
-        knee_pin_force_N=pin_force(lam, knee),
-        cs_pin_force_N=pin_force(lam, cs),
-        knee_pin_force_nospring_N=pin_force(lam0, knee),
-        cs_pin_force_nospring_N=pin_force(lam0, cs),
-    )

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import GaitFileError, ParameterError
+from ..vocabulary import HUMAN_JOINT_LABELS, HUMAN_JOINT_SYMBOLS, HUMAN_JOINTS
 from .cycle import (
     DEFAULT_THRESHOLD_N,
     GaitCycle,
@@ -46,9 +47,11 @@ __all__ = [
 ]
 
 #: The model's four human joints, in order (θ1…θ4).
-JOINT_NAMES: tuple[str, ...] = ("theta1_waist", "theta2_hip", "theta3_knee", "theta4_ankle")
+JOINT_NAMES: tuple[str, ...] = tuple(
+    f"{s}_{j}" for s, j in zip(HUMAN_JOINT_SYMBOLS, HUMAN_JOINTS, strict=True)
+)
 #: Their labels for people.
-JOINT_LABELS: tuple[str, ...] = ("θ1 waist", "θ2 hip", "θ3 knee", "θ4 ankle")
+JOINT_LABELS: tuple[str, ...] = HUMAN_JOINT_LABELS
 
 #: Stride time assumed for a normalised cycle when neither the user nor the file gives one
 #: [s]: a typical adult stride at 1.3–1.5 m/s (cadence ~110 steps/min). The study gives its

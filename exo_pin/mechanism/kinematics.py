@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ClosureError, StrokeError
+from ..vocabulary import HUMAN_JOINTS
 from .params import LegParams
 
 __all__ = [
@@ -36,7 +37,7 @@ __all__ = [
     "spring_reference_length_m",
 ]
 
-ACTUATED = ("waist", "hip", "knee", "ankle")
+ACTUATED = HUMAN_JOINTS
 """The four human joints, in the order of ``θ1…θ4``."""
 
 POINTS = ("O", "A1", "A2", "A3", "A4", "A5", "A6", "toe")

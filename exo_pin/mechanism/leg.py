@@ -1,19 +1,27 @@
-"""The exoskeleton leg: its files, joint names, and the study's angles and points.
+"""The exoskeleton leg: a :class:`Leg` over the generic :class:`~.model.Mechanism`.
 
-This module is the one place that knows how the leg's URDF joint coordinates relate to the
-study's angles (:func:`leg_q_from_study`, :func:`study_from_leg_q`) and how a world (URDF) point
-maps to the study's frame (:func:`study_xy`). The generic loader is :mod:`.model`.
+A :class:`Leg` owns the leg's joint, loop and frame names (:class:`LegNames`), its parameters,
+its reference configuration, and every conversion between the URDF and the study's conventions:
+the joint coordinates ↔ the study's angles (:meth:`Leg.q_from_study`, :meth:`Leg.study_from_q`)
+and world ``(x, y, z)`` ↔ the study's plane ``(x, y) = (x, −z)`` (:meth:`Leg.study_xy`,
+:meth:`Leg.world_xz`), the one place that flips the vertical. The generic loader is
+:mod:`.model`; the leg's torques are :func:`exo_pin.dynamics.leg_torques.leg_torques`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from ..vocabulary import HUMAN_JOINTS
 from .model import Mechanism, load_mechanism
 from .params import DEFAULT_PARAMS_PATH, LegParams, load_params
 from .urdfgen import leg_loops_json, leg_urdf
@@ -22,7 +30,10 @@ __all__ = [
     "DEFAULT_LOOPS_PATH",
     "DEFAULT_URDF_PATH",
     "LEG_JOINTS",
+    "LEG_NAMES",
     "LEG_POINT_FRAMES",
+    "Leg",
+    "LegNames",
     "leg_points",
     "leg_q_from_study",
     "load_leg",
@@ -35,11 +46,160 @@ DEFAULT_URDF_PATH = URDF_DIR / "exo_leg.urdf"
 """The committed export of the default leg (kept byte-identical to the generator by a test)."""
 DEFAULT_LOOPS_PATH = URDF_DIR / "exo_leg.loops.json"
 
-LEG_JOINTS = ("waist", "hip", "knee", "ankle", "rear_hip", "rear_knee", "cs_hinge", "cs_slide")
+
+@dataclass(frozen=True)
+class LegNames:
+    """The names the leg's URDF and loop declaration use (see :mod:`.urdfgen`).
+
+    Attributes:
+        human: the four human (actuated) joints, ``θ1…θ4``.
+        rear_hip, rear_knee: the rear chain's joints (``α`` and ``β`` follow from them).
+        cs_hinge, cs_slide: the CS strut's hinge at ``A6`` (``β1``) and its slide (``L``).
+        knee_pin, cs_pin: the two loops (revolute pins).
+        knee_frame, cs_rod_frame: the knee joint's frame and the CS rod's end (the CS pin).
+        points: the Pinocchio frame at each named point of the study (``O``, ``A1`` … ``toe``).
+    """
+
+    human: tuple[str, str, str, str] = HUMAN_JOINTS
+    rear_hip: str = "rear_hip"
+    rear_knee: str = "rear_knee"
+    cs_hinge: str = "cs_hinge"
+    cs_slide: str = "cs_slide"
+    knee_pin: str = "knee_pin"
+    cs_pin: str = "cs_pin"
+    knee_frame: str = "knee"
+    cs_rod_frame: str = "cs_pin_rod"
+    points: Mapping[str, str] = field(
+        default_factory=lambda: MappingProxyType(
+            {
+                "O": "rear_hip",
+                "A1": "waist",
+                "A2": "hip",
+                "A3": "knee",
+                "A4": "ankle",
+                "A5": "cs_pin_shank",
+                "A6": "rear_knee",
+                "toe": "toe",
+            }
+        )
+    )
+
+    @property
+    def joints(self) -> tuple[str, ...]:
+        """Every joint: the four human joints, then the passive rear chain and the CS."""
+        return (*self.human, self.rear_hip, self.rear_knee, self.cs_hinge, self.cs_slide)
+
+
+LEG_NAMES = LegNames()
+LEG_JOINTS = LEG_NAMES.joints
 """The leg's joints: the four human (actuated) joints, then the passive rear chain and CS."""
+LEG_POINT_FRAMES = dict(LEG_NAMES.points)
+"""The Pinocchio frame at each named point of the leg."""
 
 
-def load_leg(params: LegParams | str | Path | None = None) -> Mechanism:
+@dataclass(frozen=True, eq=False, kw_only=True)
+class Leg(Mechanism):
+    """The exoskeleton leg: the generic mechanism plus its names, parameters and conventions.
+
+    Attributes:
+        params: the parameters it was built from.
+        params_path: their file (``None`` for parameters given in memory).
+        names: the joint, loop and frame names.
+    """
+
+    params: LegParams
+    params_path: Path | None = None
+    names: LegNames = LEG_NAMES
+
+    @property
+    def reference_length_m(self) -> float:
+        """The CS's reference length ``L_ref`` (at the neutral posture) [m]."""
+        assert self.spring_reference_length_m is not None  # set by load_leg, always
+        return float(self.spring_reference_length_m)
+
+    @property
+    def spring_slide(self) -> str:
+        """The CS slide joint (the spring's)."""
+        return self.names.cs_slide
+
+    def q_from_study(
+        self,
+        theta_rad: ArrayLike,
+        alpha_rad: ArrayLike,
+        beta_rad: ArrayLike,
+        beta1_rad: ArrayLike,
+        spring_length_m: ArrayLike,
+    ) -> NDArray[np.float64]:
+        """The URDF coordinates ``q`` ``(..., nq)`` from the study's angles.
+
+        Args:
+            theta_rad: ``θ1…θ4`` [rad], shape ``(..., 4)``.
+            alpha_rad, beta_rad, beta1_rad: the rear-chain angles [rad], shape ``(...)``.
+            spring_length_m: the CS length ``L`` [m].
+        """
+        theta = np.asarray(theta_rad, dtype=float)
+        alpha = np.asarray(alpha_rad, dtype=float)
+        n = self.names
+        values = {name: theta[..., i] for i, name in enumerate(n.human)}
+        values[n.rear_hip] = alpha
+        values[n.rear_knee] = math.pi / 2 - np.asarray(beta_rad) - alpha
+        values[n.cs_hinge] = math.pi / 2 - np.asarray(beta1_rad) - alpha
+        values[n.cs_slide] = np.asarray(spring_length_m, dtype=float)
+        shape = np.broadcast_shapes(*(np.shape(v) for v in values.values()))
+        q = np.empty((*shape, self.model.nq))
+        for name, v in values.items():
+            q[..., self.idx_q(name)] = v
+        return q
+
+    def study_from_q(self, q: ArrayLike) -> dict[str, NDArray[np.float64]]:
+        """The study's angles from URDF coordinates (inverse of :meth:`q_from_study`).
+
+        Returns:
+            ``theta_rad`` ``(..., 4)``, ``alpha_rad``, ``beta_rad``, ``beta1_rad`` [rad] and
+            ``spring_length_m`` [m].
+        """
+        q = np.asarray(q, dtype=float)
+        n = self.names
+        alpha = q[..., self.idx_q(n.rear_hip)]
+        theta = np.stack([q[..., self.idx_q(j)] for j in n.human], axis=-1)
+        return {
+            "theta_rad": theta,
+            "alpha_rad": alpha,
+            "beta_rad": math.pi / 2 - alpha - q[..., self.idx_q(n.rear_knee)],
+            "beta1_rad": math.pi / 2 - alpha - q[..., self.idx_q(n.cs_hinge)],
+            "spring_length_m": q[..., self.idx_q(n.cs_slide)],
+        }
+
+    @staticmethod
+    def study_xy(world_xz: ArrayLike, *, planar: bool = False) -> NDArray[np.float64]:
+        """A world (URDF) point or force → the study's ``(x, y)`` = ``(x, −z)``.
+
+        Args:
+            world_xz: ``(..., 3)`` world vectors ``(x, y, z)``, or with ``planar`` the in-plane
+                components ``(..., 2)`` = ``(x, z)`` (e.g. a loop's reaction rows).
+        """
+        p = np.asarray(world_xz, dtype=float)
+        z = p[..., 1] if planar else p[..., 2]
+        return np.stack([p[..., 0], -z], axis=-1)
+
+    @staticmethod
+    def world_xz(study_xy: ArrayLike) -> NDArray[np.float64]:
+        """The study's ``(x, y)`` → the world's in-plane ``(x, z)`` = ``(x, −y)`` (inverse)."""
+        p = np.asarray(study_xy, dtype=float)
+        return np.stack([p[..., 0], -p[..., 1]], axis=-1)
+
+    def points(self, q: ArrayLike, data: pin.Data | None = None) -> dict[str, NDArray[np.float64]]:
+        """The leg's named points at ``q`` from Pinocchio's forward kinematics, study frame [m]."""
+        data = data if data is not None else self.new_data()
+        pin.forwardKinematics(self.model, data, np.asarray(q, dtype=float))
+        out = {}
+        for name, frame in self.names.points.items():
+            fid = self.model.getFrameId(frame)
+            out[name] = self.study_xy(pin.updateFramePlacement(self.model, data, fid).translation)
+        return out
+
+
+def load_leg(params: LegParams | str | Path | None = None) -> Leg:
     """Build the exoskeleton leg from its parameters, in memory (nothing is read but them).
 
     Every run builds the URDF and the loop declaration from the parameters it is given, so an
@@ -49,10 +209,13 @@ def load_leg(params: LegParams | str | Path | None = None) -> Mechanism:
     Args:
         params: ``None`` for the default parameter file (``urdf/exo_leg.toml``), a parameter
             file, or :class:`LegParams`.
+
+    Raises:
+        ParameterError: the parameter file is missing or invalid (names the file and the key).
     """
     if isinstance(params, LegParams):
         p, path = params, None
-        source = "parameters given in memory"
+        source = "the leg generated from parameters given in memory"
     else:
         path = Path(params) if params is not None else DEFAULT_PARAMS_PATH
         p = load_params(path)
@@ -61,17 +224,16 @@ def load_leg(params: LegParams | str | Path | None = None) -> Mechanism:
     mech = load_mechanism(
         f"<exo_leg.urdf generated from {label}>",
         f"<exo_leg.loops.json generated from {label}>",
-        params=p,
-        params_path=path,
         urdf_text=leg_urdf(p, source=label),
         loops_text=leg_loops_json(p),
         source=source,
     )
     mech.model.gravity.linear = np.array([0.0, 0.0, -p.g_m_s2])
-    return mech
+    fields = {f.name: getattr(mech, f.name) for f in dataclasses.fields(Mechanism)}
+    return Leg(**fields, params=p, params_path=path)
 
 
-# --- the leg's coordinates and the study's angles ------------------------------------------
+# --- the same conversions as functions ------------------------------------------------------
 
 
 def leg_q_from_study(
@@ -80,84 +242,24 @@ def leg_q_from_study(
     beta_rad: ArrayLike,
     beta1_rad: ArrayLike,
     spring_length_m: ArrayLike,
-    mech: Mechanism,
+    mech: Leg,
 ) -> NDArray[np.float64]:
-    """The leg's URDF coordinates ``q`` from the study's angles (see :mod:`.urdfgen`).
-
-    Args:
-        theta_rad: ``θ1…θ4`` [rad], shape ``(..., 4)``.
-        alpha_rad, beta_rad, beta1_rad: the rear-chain angles [rad], shape ``(...)``.
-        spring_length_m: the CS length ``L`` [m].
-        mech: the leg (for the joint order).
-
-    Returns:
-        ``q``, shape ``(..., nq)``.
-    """
-    theta = np.asarray(theta_rad, dtype=float)
-    alpha = np.asarray(alpha_rad, dtype=float)
-    values = {
-        "waist": theta[..., 0],
-        "hip": theta[..., 1],
-        "knee": theta[..., 2],
-        "ankle": theta[..., 3],
-        "rear_hip": alpha,
-        "rear_knee": math.pi / 2 - np.asarray(beta_rad) - alpha,
-        "cs_hinge": math.pi / 2 - np.asarray(beta1_rad) - alpha,
-        "cs_slide": np.asarray(spring_length_m, dtype=float),
-    }
-    shape = np.broadcast_shapes(*(np.shape(v) for v in values.values()))
-    q = np.empty((*shape, mech.model.nq))
-    for name, v in values.items():
-        q[..., mech.idx_q(name)] = v
-    return q
+    """:meth:`Leg.q_from_study` as a function."""
+    return mech.q_from_study(theta_rad, alpha_rad, beta_rad, beta1_rad, spring_length_m)
 
 
-def study_from_leg_q(q: ArrayLike, mech: Mechanism) -> dict[str, NDArray[np.float64]]:
-    """The study's angles from the leg's URDF coordinates (inverse of :func:`leg_q_from_study`).
-
-    Returns:
-        ``theta_rad`` ``(..., 4)``, ``alpha_rad``, ``beta_rad``, ``beta1_rad`` [rad] and
-        ``spring_length_m`` [m].
-    """
-    q = np.asarray(q, dtype=float)
-    alpha = q[..., mech.idx_q("rear_hip")]
-    theta = np.stack([q[..., mech.idx_q(j)] for j in ("waist", "hip", "knee", "ankle")], axis=-1)
-    return {
-        "theta_rad": theta,
-        "alpha_rad": alpha,
-        "beta_rad": math.pi / 2 - alpha - q[..., mech.idx_q("rear_knee")],
-        "beta1_rad": math.pi / 2 - alpha - q[..., mech.idx_q("cs_hinge")],
-        "spring_length_m": q[..., mech.idx_q("cs_slide")],
-    }
+def study_from_leg_q(q: ArrayLike, mech: Leg) -> dict[str, NDArray[np.float64]]:
+    """:meth:`Leg.study_from_q` as a function."""
+    return mech.study_from_q(q)
 
 
 def study_xy(p_world: ArrayLike) -> NDArray[np.float64]:
-    """A world (URDF) point or force ``(x, y, z)`` → the study's ``(x, y)`` = ``(x, −z)``."""
-    p = np.asarray(p_world, dtype=float)
-    return np.stack([p[..., 0], -p[..., 2]], axis=-1)
-
-
-LEG_POINT_FRAMES = {
-    "O": "rear_hip",
-    "A1": "waist",
-    "A2": "hip",
-    "A3": "knee",
-    "A4": "ankle",
-    "A5": "cs_pin_shank",
-    "A6": "rear_knee",
-    "toe": "toe",
-}
-"""The Pinocchio frame at each named point of the leg."""
+    """:meth:`Leg.study_xy`: a world point or force ``(x, y, z)`` → the study's ``(x, −z)``."""
+    return Leg.study_xy(p_world)
 
 
 def leg_points(
-    mech: Mechanism, q: ArrayLike, data: pin.Data | None = None
+    mech: Leg, q: ArrayLike, data: pin.Data | None = None
 ) -> dict[str, NDArray[np.float64]]:
-    """The leg's named points at ``q`` from Pinocchio's forward kinematics, study frame [m]."""
-    data = data if data is not None else mech.new_data()
-    pin.forwardKinematics(mech.model, data, np.asarray(q, dtype=float))
-    out = {}
-    for name, frame in LEG_POINT_FRAMES.items():
-        fid = mech.model.getFrameId(frame)
-        out[name] = study_xy(pin.updateFramePlacement(mech.model, data, fid).translation)
-    return out
+    """:meth:`Leg.points` as a function."""
+    return mech.points(q, data)

@@ -19,9 +19,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ..errors import ModelFileError
+from ..errors import ModelFileError, UnknownFrameError
 from .joints import JOINT_TYPES, is_prismatic
-from .params import LegParams
 
 __all__ = ["Loop", "Mechanism", "load_mechanism"]
 
@@ -62,8 +61,6 @@ class Mechanism:
         spring_joint: the prismatic joint carrying a spring, if declared.
         spring_reference_length_m: the spring's reference length [m], if declared.
         urdf_path, loops_path: where it was read from (``None`` for in-memory text).
-        params: the leg parameters, for the leg; ``None`` for other mechanisms.
-        params_path: the parameter file they were read from, if any.
         urdf_text: the URDF the model was built from (for drawing and exporting).
         source: where the mechanism came from, in words (file names or the generator).
     """
@@ -80,8 +77,6 @@ class Mechanism:
     spring_reference_length_m: float | None = None
     urdf_path: Path | None = None
     loops_path: Path | None = None
-    params: LegParams | None = None
-    params_path: Path | None = None
     urdf_text: str = ""
     source: str = ""
     _index: dict[str, int] = field(default_factory=dict, repr=False)
@@ -91,7 +86,7 @@ class Mechanism:
         try:
             return self._index[joint]
         except KeyError:
-            raise KeyError(f"no joint {joint!r}; joints are {list(self.joint_names)}") from None
+            raise UnknownFrameError("joint", joint, self.joint_names) from None
 
     @property
     def actuated_idx(self) -> NDArray[np.intp]:
@@ -157,8 +152,6 @@ def load_mechanism(
     urdf_path: str | Path,
     loops_path: str | Path | None = None,
     *,
-    params: LegParams | None = None,
-    params_path: str | Path | None = None,
     urdf_text: str | None = None,
     loops_text: str | None = None,
     source: str = "",
@@ -168,7 +161,6 @@ def load_mechanism(
     Args:
         urdf_path: the URDF file (used for messages only when ``urdf_text`` is given).
         loops_path: the JSON loop declaration; default ``<urdf stem>.loops.json`` beside it.
-        params: parameters to attach (the leg's), if any; ``params_path``: their file.
         urdf_text: the URDF as text, instead of reading ``urdf_path``.
         loops_text: the loop declaration as text, instead of reading ``loops_path``.
         source: where the mechanism comes from, in words (default: the two paths).
@@ -294,8 +286,6 @@ def load_mechanism(
         spring_reference_length_m=spring_len,
         urdf_path=urdf_path if urdf_text is None else None,
         loops_path=loops_path if loops_text is None else None,
-        params=params,
-        params_path=Path(params_path) if params_path is not None else None,
         urdf_text=text,
         source=source or f"{urdf_path} and {loops_path}",
         _index=index,

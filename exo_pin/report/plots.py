@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from ..dynamics.inverse import TorqueResult
+    from ..dynamics.leg_torques import TorqueResult
     from ..mechanism.kinematics import LegPose
     from ..mechanism.workspace import WorkspaceResult
 

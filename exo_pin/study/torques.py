@@ -14,12 +14,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..dynamics.inverse import TorqueResult, Trajectory, leg_torques, work_per_joint
+from ..dynamics.inverse import Trajectory, work_per_joint
+from ..dynamics.leg_torques import TorqueResult, leg_torques
 from ..dynamics.spring import SpringLaw
 from ..errors import ParameterError
 from ..gait import GaitCycle, GaitFit, GaitTrial, fit_gait, load_default_gait, load_gait
-from ..mechanism.leg import load_leg
-from ..mechanism.model import Mechanism
+from ..mechanism.leg import Leg, load_leg
+from ..vocabulary import HUMAN_JOINTS
 
 __all__ = [
     "CSV_COLUMNS",
@@ -35,7 +36,7 @@ __all__ = [
     "summarise",
 ]
 
-JOINTS = ("waist", "hip", "knee", "ankle")
+JOINTS = HUMAN_JOINTS
 DEFAULT_SAMPLES = 100
 """Samples per gait cycle (the study samples every 0.02 s: ~55 per 1.1 s stride)."""
 
@@ -92,7 +93,7 @@ class TorqueStudy:
     """Everything ``exo-pin torques`` reports."""
 
     gait: GaitInput
-    mech: Mechanism
+    mech: Leg
     result: TorqueResult
     summary: dict[str, Any]
 
@@ -102,7 +103,7 @@ def run_torque_study(
     spring: SpringLaw | None = None,
     *,
     n_samples: int = DEFAULT_SAMPLES,
-    mech: Mechanism | None = None,
+    mech: Leg | None = None,
     check_stroke: bool = True,
 ) -> TorqueStudy:
     """Sample the gait, close the loops, solve the torques with and without the spring.
@@ -120,14 +121,12 @@ def run_torque_study(
     """
     mech = mech if mech is not None else load_leg()
     if spring is None:
-        assert mech.params is not None
         spring = SpringLaw.from_user(
-            mech.params.k_N_per_mm, mech.params.F0_N, float(mech.spring_reference_length_m)
+            mech.params.k_N_per_mm, mech.params.F0_N, mech.reference_length_m
         )
     traj = sample_cycle(gait.fit, n_samples)
     result = leg_torques(mech, traj, spring, check_limits=check_stroke)
     summary = summarise(result, gait.fit.period_s)
-    assert mech.params is not None
     lo, hi = mech.params.stroke_m
     outside = (result.spring_length_m < lo) | (result.spring_length_m > hi)
     summary["spring"]["out_of_stroke_fraction"] = float(np.mean(outside))

@@ -10,13 +10,13 @@ from numpy.typing import NDArray
 from ..checks import positive
 from ..errors import ParameterError
 from ..mechanism.closure import solve_closure
-from ..mechanism.model import Mechanism
+from ..mechanism.leg import Leg
 
 __all__ = ["leg_trajectory_demo"]
 
 
 def leg_trajectory_demo(
-    mech: Mechanism, n: int = 60, *, period_s: float = 1.1
+    mech: Leg, n: int = 60, *, period_s: float = 1.1
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """A plausible gait-like closed-loop motion of the leg, until a measured gait is used.
 
@@ -49,7 +49,7 @@ def leg_trajectory_demo(
             10 * deg * np.sin(phi),
         ]
     )
-    order = [list(mech.actuated).index(j) for j in ("waist", "hip", "knee", "ankle")]
+    order = [list(mech.actuated).index(j) for j in mech.names.human]
     q = np.array(mech.q_reference, dtype=float)
     out = np.empty((int(n), mech.model.nq))
     data = mech.new_data()
