@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from ._gait_args import add_gait_reading, read_options
+
 
 def add(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -16,22 +18,6 @@ def add(sub: argparse._SubParsersAction) -> None:
     p.add_argument("files", nargs="*", metavar="FILE", help="gait files (default: normal.gcd)")
     p.add_argument("--out", default="results", metavar="DIR", help="output folder (results)")
     p.add_argument("--side", choices=("r", "l"), default="r", help="leg (default r)")
-    p.add_argument("--grf", default=None, metavar="FILE", help="OpenSim ground-reaction .mot")
-    p.add_argument(
-        "--heel-strikes",
-        nargs=2,
-        type=float,
-        default=None,
-        metavar=("T0", "T1"),
-        help="the cycle's two heel strikes [s]",
-    )
-    p.add_argument(
-        "--stride-time",
-        type=float,
-        default=None,
-        metavar="S",
-        help="stride time of a normalised cycle [s] (default: the file's, else 1.1 s)",
-    )
     p.add_argument("--order", type=int, default=None, metavar="N", help="one order for all")
     p.add_argument("--max-order", type=int, default=8, metavar="N", help="order cap (8)")
     p.add_argument(
@@ -49,39 +35,7 @@ def add(sub: argparse._SubParsersAction) -> None:
         help="a chosen order's R² must reach this (0.95; 0: RMSE rule alone)",
     )
     p.add_argument("--fit-omega", action="store_true", help="also fit w (default w = 2π/T)")
-    p.add_argument(
-        "--model",
-        default="auto",
-        choices=("auto", "gait10dof18musc", "gait2354", "gait2392", "rajagopal"),
-        help="OpenSim model conventions of a .mot/.sto (default: detect)",
-    )
-    p.add_argument(
-        "--threshold-n",
-        type=float,
-        default=20.0,
-        metavar="N",
-        help="GRF contact threshold [N] (20)",
-    )
-    p.add_argument(
-        "--no-grf-search", action="store_true", help="do not look for a sibling *_grf.mot"
-    )
-    p.add_argument(
-        "--columns",
-        default=None,
-        metavar="MAP",
-        help="CSV columns, e.g. hip=HipFlex,knee=KneeFlex,ankle=AnkleDF[,pelvis=PelvisTilt]",
-    )
-    p.add_argument("--time-column", default="time", help="CSV time column (time)")
-    p.add_argument(
-        "--time-kind",
-        choices=("auto", "seconds", "cycle"),
-        default="auto",
-        help="the time column: seconds, one cycle, or auto (0…1 or 0…100: a cycle)",
-    )
-    p.add_argument("--units", choices=("deg", "rad"), default="deg", help="CSV angle units")
-    p.add_argument(
-        "--flip", default="", metavar="LIST", help="CSV quantities to negate, e.g. knee,pelvis"
-    )
+    add_gait_reading(p)
     p.set_defaults(func=run)
 
 
@@ -90,43 +44,20 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..errors import ParameterError
-    from ..gait import JOINT_LABELS, CsvLayout, fit_gait, load_gait
+    from ..gait import JOINT_LABELS, fit_gait, load_gait
     from ..gait.plot import plot_fit
     from ..gait.trial import default_gait_path
 
     files = [Path(f) for f in args.files] or [default_gait_path()]
     if len(files) > 1 and (args.grf or args.heel_strikes):
         raise ParameterError("--grf and --heel-strikes apply to a single FILE")
-    layout = None
-    if args.columns:
-        pairs = [item.split("=", 1) for item in args.columns.split(",") if item.strip()]
-        if any(len(pair) != 2 for pair in pairs):
-            raise ParameterError(
-                f"--columns must be name=column pairs, however it is {args.columns!r}"
-            )
-        layout = CsvLayout(
-            columns={k.strip(): v.strip() for k, v in pairs},
-            time_column=args.time_column,
-            units=args.units,
-            flip=tuple(s.strip() for s in args.flip.split(",") if s.strip()),
-        )
+    options = read_options(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     stems = [f.stem for f in files]
     for path in files:
         stem = path.stem if stems.count(path.stem) == 1 else f"{path.stem}_{path.suffix[1:]}"
-        trial, cycle = load_gait(
-            path,
-            args.side,
-            grf=args.grf,
-            heel_strikes=args.heel_strikes,
-            stride_time_s=args.stride_time,
-            model=args.model,
-            csv_layout=layout,
-            time_is_cycle={"auto": None, "seconds": False, "cycle": True}[args.time_kind],
-            grf_threshold_n=args.threshold_n,
-            find_grf=not args.no_grf_search,
-        )
+        trial, cycle = load_gait(path, args.side, **options)
         fit = fit_gait(
             trial,
             cycle,

@@ -5,14 +5,14 @@ from __future__ import annotations
 import argparse
 
 from ._args import number_arg, pair
+from ._gait_args import add_gait_file, gait_input, print_gait
 
 
 def add(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "optimise", help="optimise the CS spring (stiffness, preload, pin) over a gait"
     )
-    p.add_argument("--gait", default=None, help="gait file; default the gaitutils normal curves")
-    p.add_argument("--side", default="r", choices=("r", "l"), help="which leg (default r)")
+    add_gait_file(p)
     p.add_argument(
         "--objective",
         default="rms",
@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import ParameterError
     from ..mechanism.leg import load_leg
     from ..report.plots import ObjectiveCurve, plot_objective_curve
-    from ..study.torques import DEFAULT_SAMPLES, load_gait_input
+    from ..study.torques import DEFAULT_SAMPLES
 
     t0 = time.perf_counter()
     vary = parse_vary(args.vary)
@@ -65,7 +65,8 @@ def run(args: argparse.Namespace) -> int:
         f"[1/3] reading and fitting the gait: {args.gait or 'default (gaitutils normal.gcd)'}",
         flush=True,
     )
-    gait = load_gait_input(args.gait, side=args.side)
+    gait = gait_input(args)
+    print_gait(gait)
     mech = load_leg(args.params)
     bounds = DesignBounds.from_params(mech.params)
     kb = pair(args.k_bounds, "--k-bounds", "N/mm")
@@ -102,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
     record = study.record()
     record["gait"] = {
         "source": gait.source,
-        "side": gait.trial.side,
+        "side": gait.side,
         "n_samples": n,
         "period_s": gait.fit.period_s,
     }

@@ -5,17 +5,12 @@ from __future__ import annotations
 import argparse
 
 from ._args import number_arg
+from ._gait_args import add_gait_file, gait_input, print_gait
 
 
 def add(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("torques", help="driving torques over a gait cycle (Figs. 12-13)")
-    p.add_argument(
-        "--gait",
-        default=None,
-        help="gait file (.mot/.sto/.gcd/.csv); default: "
-        "the normative curves shipped with gaitutils",
-    )
-    p.add_argument("--side", default="r", choices=("r", "l"), help="which leg (default r)")
+    add_gait_file(p)
     p.add_argument(
         "--stiffness",
         type=number_arg("N/mm"),
@@ -58,7 +53,6 @@ def run(args: argparse.Namespace) -> int:
         DEFAULT_SAMPLES,
         csv_table,
         format_summary,
-        load_gait_input,
         run_torque_study,
     )
 
@@ -68,7 +62,8 @@ def run(args: argparse.Namespace) -> int:
         f"[1/4] reading and fitting the gait: {args.gait or 'default (gaitutils normal.gcd)'}",
         flush=True,
     )
-    gait = load_gait_input(args.gait, side=args.side)
+    gait = gait_input(args)
+    print_gait(gait)
     mech = load_leg(args.params)
     params = mech.params
     k = params.k_N_per_mm if args.stiffness is None else args.stiffness
@@ -95,9 +90,9 @@ def run(args: argparse.Namespace) -> int:
     summary = dict(study.summary)
     summary["gait"] = {
         "source": gait.source,
-        "side": gait.trial.side,
-        "cycle": gait.cycle.describe(),
-        "assumptions": list(gait.trial.assumptions),
+        "side": gait.side,
+        "cycle": gait.cycle_description,
+        "assumptions": list(gait.assumptions),
         "fourier_orders": list(gait.fit.orders),
         "fourier_rmse_deg": [float(v) for v in gait.fit.rmse_deg],
     }
@@ -120,8 +115,9 @@ def run(args: argparse.Namespace) -> int:
         plots.plot_angle_relations(
             pose, out / "angle_relations.png", title="α, β, β1 along the gait cycle"
         ),
-        plot_fit(gait.trial, gait.cycle, gait.fit, out / "gait_fit.png"),
     ]
+    if gait.trial is not None and gait.cycle is not None:  # not for a fit read from its record
+        pngs.append(plot_fit(gait.trial, gait.cycle, gait.fit, out / "gait_fit.png"))
     print()
     print(format_summary(study))
     print()

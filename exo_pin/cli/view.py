@@ -3,8 +3,16 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from ._args import number_arg
+from ._gait_args import add_gait_file, gait_input, print_gait
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
+    from ..mechanism.leg import Leg
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -17,13 +25,8 @@ def add(sub: argparse._SubParsersAction) -> None:
         "write a self-contained page that plays offline (FILE#frame=I opens it paused at "
         "sample I); an existing FILE is kept unless --force.",
     )
-    p.add_argument(
-        "--gait",
-        default=None,
-        metavar="FILE",
-        help="gait file (.mot/.sto/.gcd/.csv); default: the normative curves of gaitutils",
-    )
-    p.add_argument("--side", default="r", choices=("r", "l"), help="which leg (default r)")
+    add_gait_file(p)
+    p.add_argument("--params", default=None, help="parameter TOML (default: urdf/exo_leg.toml)")
     p.add_argument(
         "--no-stroke-check",
         action="store_true",
@@ -45,7 +48,9 @@ def add(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def view_trajectory(args: argparse.Namespace) -> tuple[object, object, object, object, str]:
+def view_trajectory(
+    args: argparse.Namespace,
+) -> tuple[Leg, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], str]:
     """The motion ``exo-pin view`` shows: the torque study's closed motion over one cycle.
 
     Returns:
@@ -57,18 +62,19 @@ def view_trajectory(args: argparse.Namespace) -> tuple[object, object, object, o
 
     from ..dynamics.spring import SpringLaw
     from ..mechanism.leg import load_leg
-    from ..study.torques import load_gait_input, run_torque_study
+    from ..study.torques import run_torque_study
 
-    mech = load_leg()
+    mech = load_leg(args.params)
     params = mech.params
     k = params.k_N_per_mm if args.stiffness is None else args.stiffness
-    gait = load_gait_input(args.gait, side=args.side)
+    gait = gait_input(args)
+    print_gait(gait)
     spring = SpringLaw.from_user(k, params.F0_N, mech.reference_length_m)
     study = run_torque_study(
         gait, spring, n_samples=args.samples, mech=mech, check_stroke=not args.no_stroke_check
     )
     result = study.result
-    label = f"{Path(str(gait.source)).name} gait cycle, side {args.side}"
+    label = f"{Path(str(gait.source)).name} gait cycle, side {gait.side}"
     return mech, result.motion.q, result.trajectory.time_s, result.spring_force_N, label
 
 
@@ -94,8 +100,7 @@ def run(args: argparse.Namespace) -> int:
         period_s=float(t[-1] - t[0]) + step,  # samples cover [0, T): sample 0 follows the last
         caption=f"{label}; k = {k:g} N/mm",
     )
-    f = anim.spring_force_N
-    assert f is not None
+    f = np.asarray(force, dtype=float)
     print(f"motion: {label}, {anim.n_samples} samples over {anim.period_s:.3g} s")
     print(f"CS spring force (k = {k:g} N/mm): {f.min():+.1f} … {f.max():+.1f} N (+ = compression)")
     if args.html:

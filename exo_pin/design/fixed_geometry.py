@@ -182,7 +182,7 @@ def rms_closed_form(problem: DesignProblem) -> tuple[float, float]:
     _check_feasible(problem)
     C, d = _linear_constraints(problem)
 
-    def feasible(z: NDArray[np.float64]) -> bool:
+    def feasible(z: NDArray[np.floating]) -> bool:
         return bool(np.all(C @ z <= d + 1e-9 * (1 + np.abs(d))))
 
     candidates = []

@@ -40,6 +40,9 @@ WORK_SMOOTHING_W = 1.0
 FORCE_SMOOTHING_N = 1.0
 """``ε_F`` of the smoothed compression-only law in the optimisation [N]."""
 
+FloatArray = NDArray[np.float64]
+Smooth = tuple[Any, list[Any]]
+
 
 def smooth_pos(p: Any, eps: float) -> Any:
     """The smooth ``max(0, p)``: ``½·(p + sqrt(p² + ε²))`` (CasADi ``SX``/``MX``)."""
@@ -91,29 +94,29 @@ class Objective:
         return self._smooth(u, dtheta_rad_s, weights, period_s, s)
 
 
-def _rms_exact(u, dtheta, w, period):  # type: ignore[no-untyped-def]
-    return np.sqrt(np.mean((u**2) @ w))
+def _rms_exact(u: FloatArray, dtheta: FloatArray, w: FloatArray, period: float) -> float:
+    return float(np.sqrt(np.mean((u**2) @ w)))
 
 
-def _peak_exact(u, dtheta, w, period):  # type: ignore[no-untyped-def]
-    return np.max(np.abs(u) * (w > 0))
+def _peak_exact(u: FloatArray, dtheta: FloatArray, w: FloatArray, period: float) -> float:
+    return float(np.max(np.abs(u) * (w > 0)))
 
 
-def _work_exact(u, dtheta, w, period):  # type: ignore[no-untyped-def]
-    return np.sum(np.maximum(u * dtheta * w, 0.0)) * period / u.shape[0]
+def _work_exact(u: FloatArray, dtheta: FloatArray, w: FloatArray, period: float) -> float:
+    return float(np.sum(np.maximum(u * dtheta * w, 0.0)) * period / u.shape[0])
 
 
-def _rms_smooth(u, dtheta, w, period, s):  # type: ignore[no-untyped-def]
+def _rms_smooth(u: Any, dtheta: FloatArray, w: FloatArray, period: float, s: Any) -> Smooth:
     n = u.shape[0]
     return ca.sqrt(ca.sum1(ca.sum2(ca.repmat(ca.DM(w).T, n, 1) * u * u)) / n), []
 
 
-def _peak_smooth(u, dtheta, w, period, s):  # type: ignore[no-untyped-def]
+def _peak_smooth(u: Any, dtheta: FloatArray, w: FloatArray, period: float, s: Any) -> Smooth:
     active = [i for i in range(4) if w[i] > 0]
     return s, [u[:, i] - s for i in active] + [-u[:, i] - s for i in active]
 
 
-def _work_smooth(u, dtheta, w, period, s):  # type: ignore[no-untyped-def]
+def _work_smooth(u: Any, dtheta: FloatArray, w: FloatArray, period: float, s: Any) -> Smooth:
     n = u.shape[0]
     p = u * ca.DM(dtheta) * ca.repmat(ca.DM(w).T, n, 1)
     return ca.sum1(ca.sum2(smooth_pos(p, WORK_SMOOTHING_W))) * (period / n), []

@@ -19,6 +19,7 @@ the preload (``F0 + k·L_ref`` is one constant), so it is not a variable.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -80,7 +81,7 @@ def _sample_function(mech: Leg, compression_only: bool) -> ca.Function:
     a5, k, f0, lref = (ca.SX.sym(n) for n in ("a5", "k", "F0", "Lref"))
 
     def assemble(act: ca.SX, pas: ca.SX) -> ca.SX:
-        parts = [None] * nv
+        parts: list[Any] = [None] * nv
         for j, i in enumerate(aidx):
             parts[i] = act[j]
         for j, i in enumerate(pidx):

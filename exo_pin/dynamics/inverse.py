@@ -152,7 +152,7 @@ def constraint_system(
 def solve_system(lhs: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[np.float64]:
     """Solve ``lhs·x = rhs`` per sample, ``rhs`` ``(N, nv, k)``."""
     try:
-        return np.linalg.solve(lhs, rhs)
+        return np.asarray(np.linalg.solve(lhs, rhs), dtype=np.float64)
     except np.linalg.LinAlgError:
         raise ExoPinError(
             "the closed-chain inverse dynamics is singular (the loop Jacobian and the actuated "

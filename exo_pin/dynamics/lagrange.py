@@ -240,7 +240,7 @@ def build_lagrange(params: LegParams) -> LagrangeModel:
     g = params.g_m_s2
     l_ref = spring_reference_length_m(params)
 
-    pose = pose_expressions(tuple(th[i] for i in range(4)), params, CASADI_OPS)
+    pose = pose_expressions((th[0], th[1], th[2], th[3]), params, CASADI_OPS)
     T = ca.SX(0.0)
     V = ca.SX(0.0)
     for body in body_expressions(pose, params, CASADI_OPS):

@@ -320,7 +320,7 @@ def fit_gait(
         )
     omega = 2.0 * math.pi / cycle.period_s
     if order is not None:
-        orders = (order,) * 4
+        orders: tuple[int, ...] = (order,) * 4
         criterion = f"order n = {order} for every joint, as asked"
     else:
         cap = min(max_order, (n_samples - 1) // 2)

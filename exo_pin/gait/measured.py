@@ -99,7 +99,9 @@ class MeasuredGait:
     events_cycle: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
 
 
-def checked_time(path: Path, time: np.ndarray, lines: Sequence[int], column: str) -> np.ndarray:
+def checked_time(
+    path: Path, time: np.ndarray, lines: Sequence[int] | np.ndarray, column: str
+) -> np.ndarray:
     """Check a time column is strictly increasing; name the first offending line if not.
 
     Args:
@@ -162,7 +164,7 @@ def check_range(
     column: str,
     values_rad: np.ndarray,
     file_values: np.ndarray,
-    lines: Sequence[int],
+    lines: Sequence[int] | np.ndarray,
     hint: str,
 ) -> None:
     """Refuse an angle outside :data:`PLAUSIBLE_RANGE_DEG`, naming the worst cell.

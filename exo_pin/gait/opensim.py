@@ -168,16 +168,16 @@ def read_opensim_table(path: str | Path) -> OpenSimTable:
                 f"line {i + 1}",
                 f"{len(cells)} cells where {len(labels)} were expected (one per column label)",
             )
-        values = []
+        numbers: list[float] = []
         for label, cell in zip(labels, cells, strict=True):
             try:
-                value = float(cell)
+                number = float(cell)
             except ValueError:
-                value = math.nan
-            if not math.isfinite(value):
+                number = math.nan
+            if not math.isfinite(number):
                 bad.setdefault(label, (i + 1, cell.strip()))
-            values.append(value)
-        rows.append(values)
+            numbers.append(number)
+        rows.append(numbers)
         line_numbers.append(i + 1)
     if not rows:
         raise gait_error(path, "data", "no data rows after the column labels")

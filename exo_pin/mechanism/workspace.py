@@ -86,7 +86,7 @@ class WorkspaceResult:
 
 def _axis(lo: float, hi: float, step: float) -> NDArray[np.float64]:
     n = int(np.floor((hi - lo) / step + 1e-9)) + 1
-    return lo + step * np.arange(n)
+    return np.asarray(lo + step * np.arange(n), dtype=np.float64)
 
 
 def spring_workspace(

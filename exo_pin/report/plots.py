@@ -97,7 +97,8 @@ def workspace_figure(result: WorkspaceResult) -> Figure:
         ax.set_xlabel("hip θ2 [deg]")
         ax.set_ylabel("knee θ3 [deg]")
         ax.set_title(f"θ1 = {a1[i]:.0f}°")
-    fig.colorbar(im, ax=list(axes), label="spring compression x = L_ref − L [mm]")
+    if im is not None:
+        fig.colorbar(im, ax=list(axes), label="spring compression x = L_ref − L [mm]")
     fig.suptitle(
         f"Fig. 8: workspace of the spring deformation (x in [{vmin:.1f}, {vmax:.1f}] mm; "
         "hatched: CS outside its stroke; x does not depend on θ4)"

@@ -18,7 +18,8 @@ from ..dynamics.inverse import Trajectory, work_per_joint
 from ..dynamics.leg_torques import TorqueResult, leg_torques
 from ..dynamics.spring import SpringLaw
 from ..errors import ParameterError
-from ..gait import GaitCycle, GaitFit, GaitTrial, fit_gait, load_default_gait, load_gait
+from ..gait import GaitCycle, GaitFit, GaitTrial, default_gait_path, fit_gait, load_gait
+from ..gait.fit_record import is_fit_record, read_fit_record
 from ..mechanism.leg import Leg, load_leg
 from ..vocabulary import HUMAN_JOINTS
 
@@ -62,21 +63,50 @@ CSV_COLUMNS = (
 
 @dataclass(frozen=True)
 class GaitInput:
-    """A measured gait and its Fourier fit (eq. 21)."""
+    """A gait ready to be sampled: its Fourier fit (eq. 21) and what was assumed reading it.
 
-    trial: GaitTrial
-    cycle: GaitCycle
+    Attributes:
+        fit: the fit of the four human joints.
+        assumptions: every assumption made reading the gait (printed by the commands).
+        cycle_description: the cycle, in one line.
+        trial, cycle: the measured trial and its cycle, when the gait was read from a gait file
+            (``None`` for a fit read from ``exo-pin gait``'s ``*_fourier.json``).
+    """
+
     fit: GaitFit
+    assumptions: tuple[str, ...]
+    cycle_description: str
+    trial: GaitTrial | None = None
+    cycle: GaitCycle | None = None
 
     @property
     def source(self) -> str:
-        return str(self.trial.source)
+        """The gait file the fit came from."""
+        return str(self.fit.source)
+
+    @property
+    def side(self) -> str:
+        """The leg, ``"r"`` or ``"l"``."""
+        return self.fit.side
 
 
-def load_gait_input(path: str | Path | None = None, side: str = "r") -> GaitInput:
-    """The default gait (``gaitutils``' normative ``normal.gcd``) or a gait file, fitted."""
-    trial, cycle = load_default_gait() if path is None else load_gait(path, side=side)
-    return GaitInput(trial, cycle, fit_gait(trial, cycle))
+def load_gait_input(
+    path: str | Path | None = None, side: str = "r", **read_options: Any
+) -> GaitInput:
+    """The default gait (``gaitutils``' normative ``normal.gcd``), a gait file, or a fit record.
+
+    Args:
+        path: a gait file (``.mot``/``.sto``/``.gcd``/``.csv``), ``exo-pin gait``'s
+            ``*_fourier.json`` (used as it is), or ``None`` for the default gait.
+        side: the leg, ``"r"`` or ``"l"`` (a fit record keeps its own).
+        read_options: how to read a gait file (:func:`exo_pin.gait.load_gait`'s keywords).
+    """
+    if path is not None and is_fit_record(path):
+        record = read_fit_record(path)
+        return GaitInput(record.fit, record.assumptions, record.cycle_description)
+    trial, cycle = load_gait(path or default_gait_path(), side=side, **read_options)
+    fit = fit_gait(trial, cycle)
+    return GaitInput(fit, tuple(trial.assumptions), cycle.describe(), trial, cycle)
 
 
 def sample_cycle(fit: GaitFit, n_samples: int = DEFAULT_SAMPLES) -> Trajectory:
@@ -226,7 +256,7 @@ def format_summary(study: TorqueStudy) -> str:
     s = study.summary
     sp = s["spring"]
     lines = [
-        f"gait: {study.gait.source} (side {study.gait.trial.side}), period {s['period_s']:.3f} s, "
+        f"gait: {study.gait.source} (side {study.gait.side}), period {s['period_s']:.3f} s, "
         f"{s['n_samples']} samples",
         f"spring: k = {sp['k_N_per_mm']:g} N/mm, F0 = {sp['F0_N']:g} N"
         + (", compression-only" if sp["compression_only"] else "")

@@ -130,9 +130,9 @@ def compile_function(
         source = gen.dump()
     except RuntimeError as exc:  # e.g. a function that cannot be code-generated
         return _fallback(fun, f"CasADi could not generate C for {name!r}: {exc}")
-    key = hashlib.sha256("\0".join([source, exe, *_FLAGS, ca.__version__]).encode()).hexdigest()[
-        :20
-    ]
+    key = hashlib.sha256(
+        "\0".join([source, exe, *_FLAGS, str(getattr(ca, "__version__", "?"))]).encode()
+    ).hexdigest()[:20]
     folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     library = folder / f"{name}_{key}.so"
     from_cache = library.is_file()

@@ -7,6 +7,7 @@ spatial motions are stacked ``(v, w)`` and forces ``(f, n)``, each expressed in 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -15,8 +16,8 @@ import pinocchio as pin
 from ..errors import UnsupportedJointError
 from ..mechanism.joints import JOINT_TYPES, SUPPORTED_JOINT_TYPES, JointKind
 
-SXPair = tuple[ca.SX, ca.SX]
-"""A placement ``(R, p)``, a motion ``(v, w)`` or a force ``(f, n)``."""
+SXPair = tuple[Any, Any]
+"""A placement ``(R, p)``, a motion ``(v, w)`` or a force ``(f, n)`` (CasADi ``SX`` or ``DM``)."""
 
 
 @dataclass(frozen=True, eq=False)

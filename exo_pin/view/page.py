@@ -5,6 +5,9 @@ from __future__ import annotations
 import json
 from collections.abc import Sequence
 
+import numpy as np
+from numpy.typing import NDArray
+
 __all__ = ["SEEK_SCRIPT", "with_seek_script"]
 
 SEEK_SCRIPT = """<script>
@@ -38,7 +41,7 @@ SEEK_SCRIPT = """<script>
 </script>"""
 
 
-def with_seek_script(html: str, times_s: Sequence[float]) -> str:
+def with_seek_script(html: str, times_s: Sequence[float] | NDArray[np.float64]) -> str:
     """``html`` with the script that opens ``page.html#frame=I`` (or ``#t=T``) paused there."""
     script = SEEK_SCRIPT.replace("__TIMES__", json.dumps([float(t) for t in times_s]))
     return html.replace("</body>", script + "\n</body>", 1)

@@ -67,7 +67,8 @@ def visuals_of(mech: Mechanism, geom_model: pin.GeometryModel) -> list[Visual]:
             raise ParameterError(
                 f"visual {obj.name!r} is a {shape}; the viewer draws cylinders, spheres and boxes"
             )
-        rgba = tuple(float(c) for c in obj.meshColor)
+        r, g, b, a = (float(c) for c in obj.meshColor)
+        rgba = (r, g, b, a)
         is_spring = obj.parentJoint in spring and shape == "Cylinder"
         out.append(Visual(i, obj.name, shape.lower(), size, rgba, is_spring))
     return out
@@ -82,7 +83,7 @@ def reach_m(v: Visual) -> float:
     return float(np.linalg.norm(v.size_m) / 2)
 
 
-def hex_colour(rgb: Sequence[float]) -> int:
+def hex_colour(rgb: Sequence[float] | NDArray[np.float64]) -> int:
     r, g, b = (int(round(255 * min(max(float(c), 0.0), 1.0))) for c in rgb[:3])
     return (r << 16) | (g << 8) | b
 

@@ -211,7 +211,7 @@ def serve_main(argv: Sequence[str]) -> None:
     parser.add_argument("--parent", type=int, default=None, help="exit when this process ends")
     args = parser.parse_args(list(argv))
 
-    class LoopbackBridge(ZMQWebSocketBridge):  # type: ignore[misc]
+    class LoopbackBridge(ZMQWebSocketBridge):
         def make_app(self) -> Any:
             app = super().make_app()
             listen = app.listen
