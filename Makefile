@@ -18,6 +18,7 @@ $(STAMP): pyproject.toml
 lint: setup
 	$(VENV)/bin/ruff check exo_pin tests bench
 	$(VENV)/bin/ruff format --check exo_pin tests bench
+	$(VENV)/bin/mypy
 
 format: setup
 	$(VENV)/bin/ruff format exo_pin tests bench

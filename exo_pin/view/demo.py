@@ -38,7 +38,7 @@ def leg_trajectory_demo(
     if int(n) < 2:
         raise ParameterError(f"n must be at least 2 samples, however it is {n}")
     positive("period_s", period_s)
-    times = np.arange(int(n)) * (period_s / int(n))
+    times = np.asarray(np.arange(int(n)) * (period_s / int(n)), dtype=np.float64)
     phi = 2 * math.pi * times / period_s
     deg = math.pi / 180
     theta = np.column_stack(
