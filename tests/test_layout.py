@@ -81,3 +81,30 @@ def test_study_angles_round_trip_through_the_leg(leg, rng) -> None:
         s["theta_rad"], s["alpha_rad"], s["beta_rad"], s["beta1_rad"], s["spring_length_m"]
     )
     np.testing.assert_allclose(back, q, rtol=0, atol=1e-15)
+
+
+def test_the_public_api_is_re_exported_and_lazy() -> None:
+    import subprocess
+    import sys
+
+    import exo_pin
+
+    for name in exo_pin.__all__:
+        assert getattr(exo_pin, name) is not None, name
+    assert exo_pin.load_leg is importlib_attr("exo_pin.mechanism.leg", "load_leg")
+    code = (
+        "import sys, exo_pin; assert 'pinocchio' not in sys.modules and 'casadi' not in sys.modules"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def importlib_attr(module: str, name: str) -> object:
+    import importlib
+
+    return getattr(importlib.import_module(module), name)
+
+
+def test_all_lists_exactly_the_lazy_api() -> None:
+    import exo_pin
+
+    assert sorted(exo_pin.__all__) == sorted(["__version__", *exo_pin._API])
