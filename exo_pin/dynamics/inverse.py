@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import ClosureError, ExoPinError
+from ..errors import ClosureError, ExoPinError, ParameterError
 from ..mechanism.closure import dependent_motion, loop_jacobian, solve_closure
 from ..mechanism.model import Mechanism
 from .spring import SpringLaw
@@ -62,7 +62,7 @@ class Trajectory:
         for name in ("q_act", "v_act", "a_act"):
             arr = getattr(self, name)
             if np.ndim(arr) != 2 or np.shape(arr)[0] != n:
-                raise ValueError(
+                raise ParameterError(
                     f"{name} must have shape (N, n_act) with N = {n}, got {np.shape(arr)}"
                 )
             if not np.all(np.isfinite(arr)):

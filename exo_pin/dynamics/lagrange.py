@@ -213,9 +213,9 @@ def _as_samples(**arrays: ArrayLike) -> list[NDArray[np.float64]]:
         if a.ndim == 1:
             a = a.reshape(1, -1)
         if a.ndim != 2 or a.shape[1] != 4 or a.shape[0] < 1:
-            raise ValueError(f"{name} must have shape (N, 4), however its shape is {a.shape}")
+            raise ParameterError(f"{name} must have shape (N, 4), however its shape is {a.shape}")
         if shape is not None and a.shape != shape:
-            raise ValueError(
+            raise ParameterError(
                 f"{name} must have the shape of theta_rad {shape}, however it is {a.shape}"
             )
         shape = a.shape

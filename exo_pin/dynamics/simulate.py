@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ..errors import ExoPinError
+from ..errors import ExoPinError, ParameterError
 from ..mechanism.model import Mechanism
 
 __all__ = ["ForwardDynamics", "SimulationResult", "simulate"]
@@ -86,7 +86,9 @@ def simulate(
         t0_s: start time [s].
     """
     if not (dt_s > 0 and t_end_s > t0_s):
-        raise ValueError(f"need dt_s > 0 and t_end_s > t0_s, got dt_s={dt_s}, [{t0_s}, {t_end_s}]")
+        raise ParameterError(
+            f"need dt_s > 0 and t_end_s > t0_s, got dt_s={dt_s}, [{t0_s}, {t_end_s}]"
+        )
     fd = ForwardDynamics(mech)
     n_steps = int(np.ceil((t_end_s - t0_s) / dt_s - 1e-9))
     times = np.empty(n_steps + 1)

@@ -203,8 +203,11 @@ def mechanism_to_mjcf(
         )
         if math.isfinite(lo) and math.isfinite(hi) and lo < hi:
             joint.set("range", f"{num(lo)} {num(hi)}")
-        if spring_stiffness_n_per_m is not None and model.names[i] == mech.spring_joint:
-            assert mech.spring_reference_length_m is not None
+        if (
+            spring_stiffness_n_per_m is not None
+            and model.names[i] == mech.spring_joint
+            and mech.spring_reference_length_m is not None
+        ):
             k = spring_stiffness_n_per_m
             joint.set("stiffness", num(k))
             # qfrc_passive = −k·(L − springref) = F0 + k·(L_ref − L)

@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import ClosureError, StrokeError
+from ..errors import ClosureError, ParameterError, StrokeError
 from .joints import is_prismatic
 from .model import Mechanism
 
@@ -154,7 +154,9 @@ def solve_closure(
     data = data if data is not None else mech.new_data()
     q_act = np.asarray(q_actuated, dtype=float).reshape(-1)
     if q_act.shape != (len(mech.actuated),):
-        raise ValueError(f"expected {len(mech.actuated)} actuated coordinates, got {q_act.shape}")
+        raise ParameterError(
+            f"expected {len(mech.actuated)} actuated coordinates, got {q_act.shape}"
+        )
     aidx = mech.actuated_idx
     q = np.array(q_guess if q_guess is not None else mech.q_reference, dtype=float)
     # March the actuated coordinates from the guess in steps of at most max_step_rad, so that

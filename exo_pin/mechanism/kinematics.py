@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import ClosureError, StrokeError
+from ..errors import ClosureError, ParameterError, StrokeError
 from ..vocabulary import HUMAN_JOINTS
 from .params import LegParams
 
@@ -170,7 +170,7 @@ def closed_form(theta_rad: ArrayLike, params: LegParams, *, check: bool = True) 
     """
     theta = np.asarray(theta_rad, dtype=float)
     if theta.shape[-1:] != (4,):
-        raise ValueError(
+        raise ParameterError(
             f"theta_rad must have a last axis of 4 angles, however its shape is {theta.shape}"
         )
     t = tuple(theta[..., i] for i in range(4))

@@ -21,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from ..errors import ModelFileError
 from ..vocabulary import HUMAN_JOINTS
 from .model import Mechanism, load_mechanism
 from .params import DEFAULT_PARAMS_PATH, LegParams, load_params
@@ -111,11 +112,19 @@ class Leg(Mechanism):
     params_path: Path | None = None
     names: LegNames = LEG_NAMES
 
+    def __post_init__(self) -> None:
+        if self.spring_joint != self.names.cs_slide or self.spring_reference_length_m is None:
+            raise ModelFileError(
+                self.loops_path or self.source,
+                "spring",
+                f"the leg's spring must be the slide {self.names.cs_slide!r} with a reference "
+                f"length, however it is {self.spring_joint!r}",
+            )
+
     @property
     def reference_length_m(self) -> float:
         """The CS's reference length ``L_ref`` (at the neutral posture) [m]."""
-        assert self.spring_reference_length_m is not None  # set by load_leg, always
-        return float(self.spring_reference_length_m)
+        return float(self.spring_reference_length_m or 0.0)  # never 0: checked at creation
 
     @property
     def spring_slide(self) -> str:

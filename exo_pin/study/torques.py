@@ -246,9 +246,7 @@ def csv_table(result: TorqueResult) -> NDArray[np.float64]:
         result.knee_pin_force_N,
         result.cs_pin_force_N,
     ]
-    table = np.hstack(cols)
-    assert table.shape[1] == len(CSV_COLUMNS)
-    return table
+    return np.hstack(cols)
 
 
 def format_summary(study: TorqueStudy) -> str:

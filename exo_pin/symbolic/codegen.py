@@ -22,6 +22,8 @@ from typing import Literal
 
 import casadi as ca
 
+from ..errors import ParameterError
+
 __all__ = [
     "CompilationFallbackWarning",
     "CompiledFunction",
@@ -57,11 +59,11 @@ def batch(
         The mapped function.
     """
     if n < 1:
-        raise ValueError(f"n must be at least 1, however it is {n}")
+        raise ParameterError(f"n must be at least 1, however it is {n}")
     if parallelization == "thread":
         return fun.map(n, "thread", max_threads)
     if parallelization != "serial":
-        raise ValueError(
+        raise ParameterError(
             f"parallelization must be 'serial' or 'thread', however it is {parallelization!r}"
         )
     return fun.map(n, "serial")

@@ -26,7 +26,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from ..errors import UnknownFrameError, UnsupportedConstraintError
+from ..errors import ParameterError, UnknownFrameError, UnsupportedConstraintError
 from .codegen import (
     CompilationFallbackWarning,
     CompiledFunction,
@@ -283,7 +283,9 @@ def build_symbolic(model: pin.Model) -> SymbolicModel:
             planar, continuous/unbounded, helical, mimic, composite …).
     """
     if not isinstance(model, pin.Model):
-        raise TypeError(f"model must be a pinocchio.Model, however it is {type(model).__name__}")
+        raise ParameterError(
+            f"model must be a pinocchio.Model, however it is {type(model).__name__}"
+        )
     joints = read_joints(model)
     nq, nv = int(model.nq), int(model.nv)
     q, v, a = ca.SX.sym("q", nq), ca.SX.sym("v", nv), ca.SX.sym("a", nv)
