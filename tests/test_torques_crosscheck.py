@@ -146,13 +146,11 @@ def test_subject01_leaves_the_stroke_and_says_where(leg):
     with pytest.raises(StrokeError, match=r"^at t = \d\.\d{4} s of subject01_walk_IK\.mot: "):
         run_torque_study(gait, mech=leg)
     study = run_torque_study(gait, mech=leg, check_stroke=False)
-    frac = study.summary["spring"]["out_of_stroke_fraction"]
+    frac = study.summary.spring.out_of_stroke_fraction
     assert 0.0 < frac < 0.2
     assert np.all(
         study.result.spring_length_m[
-            ~np.isin(
-                study.result.trajectory.time_s, study.summary["spring"]["out_of_stroke_times_s"]
-            )
+            ~np.isin(study.result.trajectory.time_s, study.summary.spring.out_of_stroke_times_s)
         ]
         <= 0.45
     )

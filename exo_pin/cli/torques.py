@@ -48,13 +48,8 @@ def run(args: argparse.Namespace) -> int:
     from ..mechanism.kinematics import closed_form
     from ..mechanism.leg import load_leg
     from ..report import plots
-    from ..study.torques import (
-        CSV_COLUMNS,
-        DEFAULT_SAMPLES,
-        csv_table,
-        format_summary,
-        run_torque_study,
-    )
+    from ..report.torques_table import CSV_COLUMNS, csv_table, format_summary
+    from ..study.torques import DEFAULT_SAMPLES, run_torque_study
 
     t0 = time.perf_counter()
     out = Path(args.out)
@@ -87,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
         comments="",
         fmt="%.15g",
     )
-    summary = dict(study.summary)
+    summary = study.summary.record()
     summary["gait"] = {
         "source": gait.source,
         "side": gait.side,

@@ -1,6 +1,7 @@
 """The torque study over one gait cycle: gait fit → closed-loop motion → torques → summary.
 
-This is what ``exo-pin torques`` computes; the writers (CSV, JSON, PNG) live in the CLI and
+This is what ``exo-pin torques`` computes; the summary is typed (:mod:`.summary`), and the
+printed table and the CSV rows are :mod:`exo_pin.report.torques_table`, the figures
 :mod:`exo_pin.report.plots`. The gait cycle is sampled uniformly, ``t_i = i·T/N`` for ``i < N``
 (no repeated end point), so sums over the samples are exact periodic quadratures.
 """
@@ -12,9 +13,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
-from ..dynamics.inverse import Trajectory, work_per_joint
+from ..dynamics.inverse import Trajectory
 from ..dynamics.leg_torques import TorqueResult, leg_torques
 from ..dynamics.spring import SpringLaw
 from ..errors import ParameterError
@@ -22,43 +22,21 @@ from ..gait import GaitCycle, GaitFit, GaitTrial, default_gait_path, fit_gait, l
 from ..gait.fit_record import is_fit_record, read_fit_record
 from ..mechanism.leg import Leg, load_leg
 from ..vocabulary import HUMAN_JOINTS
+from .summary import TorqueSummary, summarise
 
 __all__ = [
-    "CSV_COLUMNS",
     "DEFAULT_SAMPLES",
     "JOINTS",
     "GaitInput",
     "TorqueStudy",
-    "csv_table",
-    "format_summary",
     "load_gait_input",
     "run_torque_study",
     "sample_cycle",
-    "summarise",
 ]
 
 JOINTS = HUMAN_JOINTS
 DEFAULT_SAMPLES = 100
 """Samples per gait cycle (the study samples every 0.02 s: ~55 per 1.1 s stride)."""
-
-CSV_COLUMNS = (
-    "time_s",
-    *(f"theta_{j}_rad" for j in JOINTS),
-    *(f"dtheta_{j}_rad_s" for j in JOINTS),
-    *(f"ddtheta_{j}_rad_s2" for j in JOINTS),
-    "alpha_rad",
-    "beta_rad",
-    "beta1_rad",
-    "spring_length_m",
-    "spring_compression_m",
-    "spring_force_N",
-    *(f"tau_{j}_Nm" for j in JOINTS),
-    *(f"tau_{j}_nospring_Nm" for j in JOINTS),
-    "knee_pin_force_x_N",
-    "knee_pin_force_y_N",
-    "cs_pin_force_x_N",
-    "cs_pin_force_y_N",
-)
 
 
 @dataclass(frozen=True)
@@ -125,7 +103,7 @@ class TorqueStudy:
     gait: GaitInput
     mech: Leg
     result: TorqueResult
-    summary: dict[str, Any]
+    summary: TorqueSummary
 
 
 def run_torque_study(
@@ -156,154 +134,5 @@ def run_torque_study(
         )
     traj = sample_cycle(gait.fit, n_samples)
     result = leg_torques(mech, traj, spring, check_limits=check_stroke)
-    summary = summarise(result, gait.fit.period_s)
-    lo, hi = mech.params.stroke_m
-    outside = (result.spring_length_m < lo) | (result.spring_length_m > hi)
-    summary["spring"]["out_of_stroke_fraction"] = float(np.mean(outside))
-    summary["spring"]["out_of_stroke_times_s"] = [float(v) for v in traj.time_s[outside]]
+    summary = summarise(result, gait.fit.period_s, mech.params.stroke_m)
     return TorqueStudy(gait, mech, result, summary)
-
-
-def _change_pct(new: float, old: float) -> float | None:
-    return None if old == 0 else 100.0 * (new - old) / old
-
-
-def summarise(result: TorqueResult, period_s: float) -> dict[str, Any]:
-    """Per joint: peak and RMS torque with/without the spring, change [%], work; the spring."""
-    tau, tau0 = result.tau_Nm, result.tau_nospring_Nm
-    t = result.trajectory.time_s
-    pos, neg = work_per_joint(result.power_W, t, period_s)
-    pos0, neg0 = work_per_joint(result.power_nospring_W, t, period_s)
-    joints = {}
-    for i, name in enumerate(JOINTS):
-        peak, peak0 = float(np.max(np.abs(tau[:, i]))), float(np.max(np.abs(tau0[:, i])))
-        rms, rms0 = (
-            float(np.sqrt(np.mean(tau[:, i] ** 2))),
-            float(np.sqrt(np.mean(tau0[:, i] ** 2))),
-        )
-        joints[name] = {
-            "peak_Nm": peak,
-            "peak_nospring_Nm": peak0,
-            "peak_change_pct": _change_pct(peak, peak0),
-            "rms_Nm": rms,
-            "rms_nospring_Nm": rms0,
-            "rms_change_pct": _change_pct(rms, rms0),
-            "positive_work_J": float(pos[i]),
-            "negative_work_J": float(neg[i]),
-            "positive_work_nospring_J": float(pos0[i]),
-            "negative_work_nospring_J": float(neg0[i]),
-        }
-    p_s = result.spring_power_W
-    w = period_s / t.size
-    f = result.spring_force_N
-    x = result.spring_compression_m
-    sp = result.spring
-    return {
-        "joints": joints,
-        "spring": {
-            "k_N_per_mm": sp.k_N_per_mm,
-            "F0_N": sp.F0_N,
-            "compression_only": sp.compression_only,
-            "reference_length_m": sp.reference_length_m,
-            "peak_force_N": float(np.max(np.abs(f))),
-            "min_force_N": float(np.min(f)),
-            "max_force_N": float(np.max(f)),
-            "length_min_m": float(np.min(result.spring_length_m)),
-            "length_max_m": float(np.max(result.spring_length_m)),
-            "stroke_used_m": float(np.ptp(result.spring_length_m)),
-            "compression_min_m": float(np.min(x)),
-            "compression_max_m": float(np.max(x)),
-            "energy_stored_J": float(np.sum(np.maximum(-p_s, 0)) * w),
-            "energy_returned_J": float(np.sum(np.maximum(p_s, 0)) * w),
-            "slack_fraction": float(np.mean(result.spring_slack)),
-            "slack_times_s": [float(v) for v in t[result.spring_slack]],
-        },
-        "n_samples": int(t.size),
-        "period_s": float(period_s),
-        "pin_forces": {
-            "knee_pin_peak_N": float(np.max(np.linalg.norm(result.knee_pin_force_N, axis=1))),
-            "cs_pin_peak_N": float(np.max(np.linalg.norm(result.cs_pin_force_N, axis=1))),
-        },
-    }
-
-
-def csv_table(result: TorqueResult) -> NDArray[np.float64]:
-    """The rows of ``torques.csv`` in :data:`CSV_COLUMNS` order, shape ``(N, 31)``."""
-    tr = result.trajectory
-    cols: list[NDArray[np.float64]] = [
-        tr.time_s[:, None],
-        tr.q_act,
-        tr.v_act,
-        tr.a_act,
-        result.alpha_rad[:, None],
-        result.beta_rad[:, None],
-        result.beta1_rad[:, None],
-        result.spring_length_m[:, None],
-        result.spring_compression_m[:, None],
-        result.spring_force_N[:, None],
-        result.tau_Nm,
-        result.tau_nospring_Nm,
-        result.knee_pin_force_N,
-        result.cs_pin_force_N,
-    ]
-    return np.hstack(cols)
-
-
-def format_summary(study: TorqueStudy) -> str:
-    """The printed table of ``exo-pin torques``."""
-    s = study.summary
-    sp = s["spring"]
-    lines = [
-        f"gait: {study.gait.source} (side {study.gait.side}), period {s['period_s']:.3f} s, "
-        f"{s['n_samples']} samples",
-        f"spring: k = {sp['k_N_per_mm']:g} N/mm, F0 = {sp['F0_N']:g} N"
-        + (", compression-only" if sp["compression_only"] else "")
-        + f", L_ref = {sp['reference_length_m'] * 1000:.2f} mm",
-        "",
-        "torque the wearer supplies; change = with the spring against without; "
-        "W+/W- = positive/negative work per cycle (with the spring)",
-        f"{'joint':<7}{'peak [N·m]':>12}{'no spring':>11}{'change':>9}"
-        f"{'RMS [N·m]':>12}{'no spring':>11}{'change':>9}{'W+ [J]':>9}{'W- [J]':>9}",
-    ]
-    for name, j in s["joints"].items():
-
-        def pct(v: float | None) -> str:
-            return "   n/a" if v is None else f"{v:+8.1f}%"
-
-        lines.append(
-            f"{name:<7}{j['peak_Nm']:>12.3f}{j['peak_nospring_Nm']:>11.3f}{pct(j['peak_change_pct']):>9}"
-            f"{j['rms_Nm']:>12.3f}{j['rms_nospring_Nm']:>11.3f}{pct(j['rms_change_pct']):>9}"
-            f"{j['positive_work_J']:>9.3f}{j['negative_work_J']:>9.3f}"
-        )
-    lines += [
-        "",
-        f"spring force {sp['min_force_N']:.1f} … {sp['max_force_N']:.1f} N (peak |F| "
-        f"{sp['peak_force_N']:.1f} N); length {sp['length_min_m'] * 1000:.1f} … "
-        f"{sp['length_max_m'] * 1000:.1f} mm (stroke used {sp['stroke_used_m'] * 1000:.1f} mm, "
-        f"compression {sp['compression_min_m'] * 1000:.1f} … "
-        f"{sp['compression_max_m'] * 1000:.1f} mm)",
-        f"spring energy per cycle: stored {sp['energy_stored_J']:.3f} J, returned "
-        f"{sp['energy_returned_J']:.3f} J",
-    ]
-    if sp["compression_only"]:
-        lines.append(
-            f"compression-only spring slack over {sp['slack_fraction']:.1%} of the cycle"
-            + (
-                f" (t = {sp['slack_times_s'][0]:.3f} … {sp['slack_times_s'][-1]:.3f} s)"
-                if sp["slack_times_s"]
-                else ""
-            )
-        )
-    if sp.get("out_of_stroke_fraction"):
-        times = sp["out_of_stroke_times_s"]
-        lines.append(
-            f"WARNING: the CS is outside its stroke over {sp['out_of_stroke_fraction']:.1%} "
-            f"of the cycle (t = {times[0]:.3f} … {times[-1]:.3f} s): this gait does not "
-            "fit the exoskeleton as built (stroke check disabled)"
-        )
-    pf = s["pin_forces"]
-    lines.append(
-        f"peak pin loads: knee pin {pf['knee_pin_peak_N']:.1f} N, CS pin "
-        f"{pf['cs_pin_peak_N']:.1f} N"
-    )
-    return "\n".join(lines)
