@@ -63,3 +63,23 @@ def test_the_command_prints_the_hint_of_a_stroke_error(leg, tmp_path, capsys) ->
     assert "the CS cannot follow" in err
     assert f"  hint: {StrokeError.hint}" in err
     assert "--no-stroke-check computes anyway" in err
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        ("2", "x must be a number, however it is '2'"),
+        (True, "x must be a number, however it is True"),
+        (float("nan"), "x must be finite, however it is nan"),
+    ],
+)
+def test_the_shared_number_check(value: object, message: str) -> None:
+    from exo_pin.checks import finite_number, positive
+
+    with pytest.raises(ParameterError) as info:
+        finite_number("x", value)
+    assert str(info.value) == message
+    assert finite_number("x", np.float32(1.5)) == 1.5 and positive("x", 3) == 3.0
+    for bad in (0.0, -1.0, float("inf"), value):
+        with pytest.raises(ParameterError, match=r"^x must be a positive number, however it is "):
+            positive("x", bad)

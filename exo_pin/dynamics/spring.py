@@ -7,24 +7,15 @@ that cannot pull; :meth:`SpringLaw.force` is exact (non-smooth) and reports wher
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import finite_number
 from ..errors import ParameterError
 
 __all__ = ["SpringLaw"]
-
-
-def _number(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise ParameterError(f"{name} must be a number, however it is {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ParameterError(f"{name} must be finite, however it is {value!r}")
-    return value
 
 
 @dataclass(frozen=True)
@@ -44,14 +35,14 @@ class SpringLaw:
     compression_only: bool = False
 
     def __post_init__(self) -> None:
-        k = _number("the spring stiffness", self.k_N_per_m)
+        k = finite_number("the spring stiffness", self.k_N_per_m)
         if k < 0:
             raise ParameterError(
                 f"the spring stiffness must be >= 0, however it is {k / 1000:g} N/mm "
                 "(a negative spring would push the leg away from its neutral posture)"
             )
-        _number("the spring preload F0", self.F0_N)
-        if _number("the spring reference length", self.reference_length_m) <= 0:
+        finite_number("the spring preload F0", self.F0_N)
+        if finite_number("the spring reference length", self.reference_length_m) <= 0:
             raise ParameterError(f"L_ref must be > 0 m, however it is {self.reference_length_m}")
 
     @classmethod
@@ -63,13 +54,16 @@ class SpringLaw:
         compression_only: bool = False,
     ) -> SpringLaw:
         """Build from the user-facing units (stiffness in N/mm, as in the study)."""
-        k = _number("the spring stiffness (N/mm)", stiffness_N_per_mm)
+        k = finite_number("the spring stiffness (N/mm)", stiffness_N_per_mm)
         if k < 0:
             raise ParameterError(
                 f"the spring stiffness must be >= 0 N/mm, however it is {k:g} N/mm"
             )
         return cls(
-            k * 1000.0, _number("the preload (N)", preload_N), reference_length_m, compression_only
+            k * 1000.0,
+            finite_number("the preload (N)", preload_N),
+            reference_length_m,
+            compression_only,
         )
 
     @property

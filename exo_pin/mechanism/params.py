@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.resources
-import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..checks import finite_number
 from ..errors import ParameterError
 
 __all__ = ["DEFAULT_PARAMS_PATH", "LegParams", "load_params"]
@@ -61,13 +61,7 @@ class LegParams:
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ParameterError(
-                    f"parameter {f.name} must be a number, however it is {value!r}"
-                )
-            if not math.isfinite(value):
-                raise ParameterError(f"parameter {f.name} must be finite, however it is {value!r}")
+            value = finite_number(f"parameter {f.name}", getattr(self, f.name))
             positive = f.name.endswith(("_mm", "_kg")) or f.name in ("k_max_N_per_mm", "F_max_N")
             if positive and value <= 0:
                 raise ParameterError(f"parameter {f.name} must be > 0, however it is {value!r}")
