@@ -19,15 +19,23 @@ class ExoPinError(Exception):
     Args:
         *args: the message (as for :class:`Exception`).
         hint: what to try next, overriding the class's :attr:`hint`.
+        options: the keyword options of the library that would fix it (e.g. ``"grf"``); a
+            front end names its own equivalents (the command line prints its flags).
     """
 
     hint: str = ""
     """What to try next, in words ("" when the message says it all)."""
+    options: tuple[str, ...] = ()
+    """Library options that would fix it (the core never names a command-line flag)."""
 
-    def __init__(self, *args: object, hint: str | None = None) -> None:
+    def __init__(
+        self, *args: object, hint: str | None = None, options: tuple[str, ...] | None = None
+    ) -> None:
         super().__init__(*args)
         if hint is not None:
             self.hint = hint
+        if options is not None:
+            self.options = options
 
 
 class ParameterError(ExoPinError, ValueError):
@@ -82,6 +90,7 @@ class StrokeError(ClosureError):
     """The spring strut (CS) would have to leave its stroke ``[l7, l6 + l7]``."""
 
     what = "the CS cannot follow"
+    options = ("check_stroke",)
     hint = (
         "the gait stretches or compresses the CS beyond its stroke: move the CS pin (a5_mm in "
         "a copy of the parameter file), or compute without the stroke check to see where it "

@@ -62,7 +62,7 @@ def test_the_command_prints_the_hint_of_a_stroke_error(leg, tmp_path, capsys) ->
     assert code == 2, err
     assert "the CS cannot follow" in err
     assert f"  hint: {StrokeError.hint}" in err
-    assert "--no-stroke-check computes anyway" in err
+    assert "  on the command line: --no-stroke-check (computes anyway)" in err
 
 
 @pytest.mark.parametrize(

@@ -108,3 +108,15 @@ def test_all_lists_exactly_the_lazy_api() -> None:
     import exo_pin
 
     assert sorted(exo_pin.__all__) == sorted(["__version__", *exo_pin._API])
+
+
+def test_the_core_never_names_a_command_line_flag() -> None:
+    """Flags live in cli/; the viewer's server subprocess parses its own private argv."""
+    named = []
+    for p in PACKAGE.rglob("*.py"):
+        rel = p.relative_to(PACKAGE).as_posix()
+        if rel.startswith("cli/") or rel == "view/server.py":
+            continue
+        for m in re.finditer(r"[\"'][^\"'\n]*?(--[a-z][a-z-]+)", p.read_text()):
+            named.append(f"{rel}: {m.group(1)}")
+    assert not named, named

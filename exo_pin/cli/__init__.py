@@ -11,12 +11,20 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from ..errors import ExoPinError, StrokeError
+from ..errors import ExoPinError
 from . import export, gait, optimise, torques, urdf, view, workspace
 
 __all__ = ["build_parser", "main"]
 
 _COMMANDS = (urdf, workspace, gait, torques, optimise, export, view)
+
+FLAGS = {
+    "check_stroke": ("no_stroke_check", "--no-stroke-check (computes anyway)"),
+    "heel_strikes": ("heel_strikes", "--heel-strikes T0 T1"),
+    "grf": ("grf", "--grf FILE"),
+    "csv_layout": ("columns", "--columns hip=COL,knee=COL,ankle=COL[,pelvis=COL]"),
+}
+"""Library option → (the command's argument, its flag): how the CLI names an error's options."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -45,6 +53,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"  solver log (last lines):\n{tail}", file=sys.stderr)
         if exc.hint:
             print(f"  hint: {exc.hint}", file=sys.stderr)
-        if isinstance(exc, StrokeError) and hasattr(args, "no_stroke_check"):
-            print("  (exo-pin: --no-stroke-check computes anyway)", file=sys.stderr)
+        flags = [FLAGS[o] for o in exc.options if o in FLAGS and hasattr(args, FLAGS[o][0])]
+        if flags:
+            shown = " or ".join(flag for _, flag in flags)
+            print(f"  on the command line: {shown}", file=sys.stderr)
         return 2

@@ -18,10 +18,14 @@ def add(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from ..errors import OutputExistsError
     from ..mechanism.params import DEFAULT_PARAMS_PATH
-    from ..mechanism.urdfgen import write_leg_files
+    from ..mechanism.urdfgen import LOOPS_NAME, URDF_NAME, write_leg_files
 
     params_path = Path(args.params) if args.params else DEFAULT_PARAMS_PATH
+    for name in (URDF_NAME, LOOPS_NAME):
+        if (Path(args.out) / name).exists() and not args.force:
+            raise OutputExistsError(Path(args.out) / name, how="--force")
     for path in write_leg_files(args.out, params_path, overwrite=args.force):
         print(f"wrote {path}")
     return 0

@@ -41,9 +41,11 @@ def parse_vary(text: str) -> tuple[str, ...]:
     names = tuple(v.strip() for v in text.split(",") if v.strip())
     unknown = [v for v in names if v not in VARIABLES]
     if unknown or not names:
-        raise ParameterError(f"--vary takes a comma-separated subset of {VARIABLES}, got {text!r}")
+        raise ParameterError(
+            f"the design variables must be a comma-separated subset of {VARIABLES}, got {text!r}"
+        )
     if "k" not in names:
-        raise ParameterError(f"--vary must include the stiffness k, got {text!r}")
+        raise ParameterError(f"the design variables must include the stiffness k, got {text!r}")
     return tuple(v for v in VARIABLES if v in names)
 
 

@@ -57,15 +57,18 @@ CHECK_ORDER = ("knee", "hip", "ankle", "pelvis")  # the knee's range is the most
 MIN_KNEE_EXCURSION_DEG = 5.0
 
 
-def gait_error(path: object, where: str, problem: str) -> GaitFileError:
+def gait_error(
+    path: object, where: str, problem: str, options: tuple[str, ...] = ()
+) -> GaitFileError:
     """Build the one shape of message every gait error has: ``file: where: problem``.
 
     Args:
         path: the file at fault.
         where: the line, row, column or key inside it.
         problem: what is wrong and what was expected.
+        options: the keyword options of :func:`~exo_pin.gait.load_gait` that would fix it.
     """
-    return GaitFileError(f"{path}: {where}: {problem}")
+    return GaitFileError(f"{path}: {where}: {problem}", options=options)
 
 
 @dataclass(frozen=True)

@@ -77,8 +77,9 @@ def read_gait_file(
             raise gait_error(
                 path,
                 "columns",
-                "a CSV file needs a column mapping (hip, knee, ankle and optionally pelvis; "
-                "exo-pin gait: --columns hip=COL,knee=COL,ankle=COL[,pelvis=COL])",
+                "a CSV file needs a column mapping (hip, knee, ankle and optionally pelvis): "
+                "pass csv_layout=CsvLayout(columns={...})",
+                options=("csv_layout",),
             )
         return read_csv(path, csv_layout, side, time_is_cycle=time_is_cycle)
     raise gait_error(

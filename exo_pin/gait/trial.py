@@ -295,8 +295,8 @@ def load_gait(
                     path,
                     "gait cycle",
                     "the time column is in seconds and neither heel strikes nor a ground-"
-                    "reaction file were given: pass heel_strikes=(t0, t1) or grf=FILE "
-                    "(exo-pin gait: --heel-strikes T0 T1 or --grf FILE)",
+                    "reaction file were given: pass heel_strikes=(t0, t1) or grf=FILE",
+                    options=("heel_strikes", "grf"),
                 )
             cycle = cycle_from_grf(grf, measured.side, span, measured.source, grf_threshold_n)
     measured = _with_notes(measured, notes)

@@ -347,7 +347,7 @@ def write_leg_files(
     urdf_path, loops_path = out / URDF_NAME, out / LOOPS_NAME
     for path in (urdf_path, loops_path):
         if path.exists() and not overwrite:
-            raise OutputExistsError(path, how="--force")
+            raise OutputExistsError(path)
     texts = (leg_urdf(params, source=params_path.name), leg_loops_json(params))
     out.mkdir(parents=True, exist_ok=True)
     for path, text in zip((urdf_path, loops_path), texts, strict=True):
