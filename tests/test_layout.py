@@ -120,3 +120,13 @@ def test_the_core_never_names_a_command_line_flag() -> None:
         for m in re.finditer(r"[\"'][^\"'\n]*?(--[a-z][a-z-]+)", p.read_text()):
             named.append(f"{rel}: {m.group(1)}")
     assert not named, named
+
+
+def test_the_shared_data_is_found_by_option_env_or_sibling(monkeypatch, tmp_path) -> None:
+    from . import conftest
+
+    monkeypatch.setenv(conftest.SHARED_ENV, str(tmp_path / "env"))
+    assert conftest.shared_root() == tmp_path / "env"
+    assert conftest.shared_root(str(tmp_path / "opt")) == tmp_path / "opt"  # the option wins
+    monkeypatch.delenv(conftest.SHARED_ENV)
+    assert conftest.shared_root() == PACKAGE.parent.parent / "shared"
