@@ -12,17 +12,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from types import MappingProxyType
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ModelFileError
-from ..vocabulary import HUMAN_JOINTS
+from .leg_names import LEG_JOINTS, LEG_NAMES, LEG_POINT_FRAMES, LegNames
 from .model import Mechanism, load_mechanism
 from .params import DEFAULT_PARAMS_PATH, LegParams, load_params
 from .urdfgen import leg_loops_json, leg_urdf
@@ -46,56 +44,6 @@ URDF_DIR = DEFAULT_PARAMS_PATH.parent
 DEFAULT_URDF_PATH = URDF_DIR / "exo_leg.urdf"
 """The committed export of the default leg (kept byte-identical to the generator by a test)."""
 DEFAULT_LOOPS_PATH = URDF_DIR / "exo_leg.loops.json"
-
-
-@dataclass(frozen=True)
-class LegNames:
-    """The names the leg's URDF and loop declaration use (see :mod:`.urdfgen`).
-
-    Attributes:
-        human: the four human (actuated) joints, ``θ1…θ4``.
-        rear_hip, rear_knee: the rear chain's joints (``α`` and ``β`` follow from them).
-        cs_hinge, cs_slide: the CS strut's hinge at ``A6`` (``β1``) and its slide (``L``).
-        knee_pin, cs_pin: the two loops (revolute pins).
-        knee_frame, cs_rod_frame: the knee joint's frame and the CS rod's end (the CS pin).
-        points: the Pinocchio frame at each named point of the study (``O``, ``A1`` … ``toe``).
-    """
-
-    human: tuple[str, str, str, str] = HUMAN_JOINTS
-    rear_hip: str = "rear_hip"
-    rear_knee: str = "rear_knee"
-    cs_hinge: str = "cs_hinge"
-    cs_slide: str = "cs_slide"
-    knee_pin: str = "knee_pin"
-    cs_pin: str = "cs_pin"
-    knee_frame: str = "knee"
-    cs_rod_frame: str = "cs_pin_rod"
-    points: Mapping[str, str] = field(
-        default_factory=lambda: MappingProxyType(
-            {
-                "O": "rear_hip",
-                "A1": "waist",
-                "A2": "hip",
-                "A3": "knee",
-                "A4": "ankle",
-                "A5": "cs_pin_shank",
-                "A6": "rear_knee",
-                "toe": "toe",
-            }
-        )
-    )
-
-    @property
-    def joints(self) -> tuple[str, ...]:
-        """Every joint: the four human joints, then the passive rear chain and the CS."""
-        return (*self.human, self.rear_hip, self.rear_knee, self.cs_hinge, self.cs_slide)
-
-
-LEG_NAMES = LegNames()
-LEG_JOINTS = LEG_NAMES.joints
-"""The leg's joints: the four human (actuated) joints, then the passive rear chain and CS."""
-LEG_POINT_FRAMES = dict(LEG_NAMES.points)
-"""The Pinocchio frame at each named point of the leg."""
 
 
 @dataclass(frozen=True, eq=False, kw_only=True)

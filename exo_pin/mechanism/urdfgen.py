@@ -23,6 +23,7 @@ from pathlib import Path
 
 from ..errors import OutputExistsError
 from .kinematics import closed_form
+from .leg_names import LEG_NAMES as N
 from .params import DEFAULT_PARAMS_PATH, LegParams, load_params
 
 __all__ = ["leg_loops_json", "leg_urdf", "write_leg_files"]
@@ -158,7 +159,7 @@ def leg_urdf(params: LegParams, source: str = "exo_leg.toml") -> str:
     # Front chain: waist - hip - knee - ankle.
     out.append(
         _joint(
-            "waist",
+            N.human[0],
             "revolute",
             "post_support",
             "waist_link",
@@ -174,7 +175,9 @@ def leg_urdf(params: LegParams, source: str = "exo_leg.toml") -> str:
         + _sphere_visual(),
     )
     out.append(
-        _joint("hip", "revolute", "waist_link", "thigh", (0, 0, -L["l1"]), (0, -1, 0), (-pi, pi))
+        _joint(
+            N.human[1], "revolute", "waist_link", "thigh", (0, 0, -L["l1"]), (0, -1, 0), (-pi, pi)
+        )
     )
     link(
         "thigh",
@@ -182,7 +185,9 @@ def leg_urdf(params: LegParams, source: str = "exo_leg.toml") -> str:
         + _cylinder_visual(L["l2"], _RADIUS_LINK, "-z", "front")
         + _sphere_visual(),
     )
-    out.append(_joint("knee", "revolute", "thigh", "shank", (0, 0, -L["l2"]), (0, 1, 0), (-pi, pi)))
+    out.append(
+        _joint(N.human[2], "revolute", "thigh", "shank", (0, 0, -L["l2"]), (0, 1, 0), (-pi, pi))
+    )
     link(
         "shank",
         _rod_inertial(params.m4_kg, L["l3"], "-z")
@@ -190,7 +195,7 @@ def leg_urdf(params: LegParams, source: str = "exo_leg.toml") -> str:
         + _sphere_visual(),
     )
     out.append(
-        _joint("ankle", "revolute", "shank", "foot", (0, 0, -L["l3"]), (0, -1, 0), (-pi, pi))
+        _joint(N.human[3], "revolute", "shank", "foot", (0, 0, -L["l3"]), (0, -1, 0), (-pi, pi))
     )
     link(
         "foot",
@@ -202,7 +207,7 @@ def leg_urdf(params: LegParams, source: str = "exo_leg.toml") -> str:
     # Rear support chain: rear hip - rear knee, and the CS (hinge + slide) at A6.
     out.append(
         _joint(
-            "rear_hip",
+            N.rear_hip,
             "revolute",
             "post_support",
             "rear_strut",
@@ -218,7 +223,7 @@ def leg_urdf(params: LegParams, source: str = "exo_leg.toml") -> str:
     )
     out.append(
         _joint(
-            "rear_knee",
+            N.rear_knee,
             "revolute",
             "rear_strut",
             "rear_link",
@@ -235,7 +240,7 @@ def leg_urdf(params: LegParams, source: str = "exo_leg.toml") -> str:
     )
     out.append(
         _joint(
-            "cs_hinge",
+            N.cs_hinge,
             "revolute",
             "rear_strut",
             "cs_cylinder",
@@ -250,7 +255,7 @@ def leg_urdf(params: LegParams, source: str = "exo_leg.toml") -> str:
         + _cylinder_visual(L["l6"], _RADIUS_CYLINDER, "+x", "cs"),
     )
     out.append(
-        _joint("cs_slide", "prismatic", "cs_cylinder", "cs_rod", (0, 0, 0), (1, 0, 0), (lo, hi))
+        _joint(N.cs_slide, "prismatic", "cs_cylinder", "cs_rod", (0, 0, 0), (1, 0, 0), (lo, hi))
     )
     # The rod's frame sits at A5; the rod spans l7 back toward A6 (local -x).
     m, l7 = params.m7_rod_kg, L["l7"]
@@ -268,11 +273,11 @@ def leg_urdf(params: LegParams, source: str = "exo_leg.toml") -> str:
 
     # Anchor frames of the loop closures and the toe (massless links on fixed joints).
     anchors = [
-        ("knee_pin_front", "thigh", (0, 0, -L["l2"])),
-        ("knee_pin_rear", "rear_link", (L["l5"], 0, 0)),
-        ("cs_pin_shank", "shank", (0, 0, -L["a5"])),
-        ("cs_pin_rod", "cs_rod", (0, 0, 0)),
-        ("toe", "foot", (L["l8"], 0, 0)),
+        (N.knee_pin_front, "thigh", (0, 0, -L["l2"])),
+        (N.knee_pin_rear, "rear_link", (L["l5"], 0, 0)),
+        (N.cs_pin_shank, "shank", (0, 0, -L["a5"])),
+        (N.cs_rod_frame, "cs_rod", (0, 0, 0)),
+        (N.toe, "foot", (L["l8"], 0, 0)),
     ]
     for name, parent, xyz in anchors:
         out.append(_joint(f"{name}_fixed", "fixed", parent, name, xyz))
@@ -292,34 +297,29 @@ def leg_loops_json(params: LegParams, urdf_name: str = URDF_NAME) -> str:
     if not pose.closes:
         closed_form([0.0, 0.0, 0.0, 0.0], params)  # raises ClosureError with the reason
     alpha, beta, beta1 = float(pose.alpha_rad), float(pose.beta_rad), float(pose.beta1_rad)
-    reference = {
-        "waist": 0.0,
-        "hip": 0.0,
-        "knee": 0.0,
-        "ankle": 0.0,
-        "rear_hip": round(alpha, 12),
-        "rear_knee": round(math.pi / 2 - beta - alpha, 12),
-        "cs_hinge": round(math.pi / 2 - beta1 - alpha, 12),
-        "cs_slide": round(float(pose.spring_length_m), 12),
-    }
+    reference = {name: 0.0 for name in N.human}
+    reference[N.rear_hip] = round(alpha, 12)
+    reference[N.rear_knee] = round(math.pi / 2 - beta - alpha, 12)
+    reference[N.cs_hinge] = round(math.pi / 2 - beta1 - alpha, 12)
+    reference[N.cs_slide] = round(float(pose.spring_length_m), 12)
     doc = {
         "format": "exo-pin-loops/1",
         "urdf": urdf_name,
         "description": "Loop closures of the exoskeleton leg: each pair of frames must coincide "
         "(a revolute pin in the sagittal plane).",
         "plane": "xz",
-        "actuated": ["waist", "hip", "knee", "ankle"],
+        "actuated": list(N.human),
         "loops": [
             {
-                "name": "knee_pin",
+                "name": N.knee_pin,
                 "type": "pin",
-                "frame_a": "knee_pin_front",
-                "frame_b": "knee_pin_rear",
+                "frame_a": N.knee_pin_front,
+                "frame_b": N.knee_pin_rear,
             },
-            {"name": "cs_pin", "type": "pin", "frame_a": "cs_pin_shank", "frame_b": "cs_pin_rod"},
+            {"name": N.cs_pin, "type": "pin", "frame_a": N.cs_pin_shank, "frame_b": N.cs_rod_frame},
         ],
         "spring": {
-            "joint": "cs_slide",
+            "joint": N.cs_slide,
             "reference_length_m": round(float(pose.spring_length_m), 12),
         },
         "reference_configuration": reference,
