@@ -19,21 +19,29 @@ class ExoPinError(Exception):
     Args:
         *args: the message (as for :class:`Exception`).
         hint: what to try next, overriding the class's :attr:`hint`.
+        options: the keyword options of the library that would fix it (e.g. ``"grf"``); a
+            front end names its own equivalents (the command line prints its flags).
     """
 
     hint: str = ""
     """What to try next, in words ("" when the message says it all)."""
+    options: tuple[str, ...] = ()
+    """Library options that would fix it (the core never names a command-line flag)."""
 
-    def __init__(self, *args: object, hint: str | None = None) -> None:
+    def __init__(
+        self, *args: object, hint: str | None = None, options: tuple[str, ...] | None = None
+    ) -> None:
         super().__init__(*args)
         if hint is not None:
             self.hint = hint
+        if options is not None:
+            self.options = options
 
 
 class ParameterError(ExoPinError, ValueError):
     """A parameter is missing, non-numeric or outside its allowed range."""
 
-    hint = "the message names the parameter and its allowed range"
+    hint = ""  # the message names the parameter, its value and its allowed range
 
 
 class ModelFileError(ExoPinError):
@@ -82,6 +90,7 @@ class StrokeError(ClosureError):
     """The spring strut (CS) would have to leave its stroke ``[l7, l6 + l7]``."""
 
     what = "the CS cannot follow"
+    options = ("check_stroke",)
     hint = (
         "the gait stretches or compresses the CS beyond its stroke: move the CS pin (a5_mm in "
         "a copy of the parameter file), or compute without the stroke check to see where it "
@@ -148,7 +157,7 @@ class UnknownFrameError(ExoPinError, ValueError):
         known: the names that do exist.
     """
 
-    hint = "use one of the names listed"
+    hint = ""  # the message lists the names that exist
 
     def __init__(self, kind: str, key: object, known: Sequence[str]) -> None:
         self.kind = kind
@@ -193,7 +202,7 @@ class OutputExistsError(ExoPinError, FileExistsError):
 class ExportError(ExoPinError):
     """The mechanism cannot be exported, or the export would overwrite a file."""
 
-    hint = "export another mechanism file, or write to another file name"
+    hint = ""  # the message says what cannot be exported, or how to overwrite
 
 
 class ViewerError(ExoPinError, RuntimeError):

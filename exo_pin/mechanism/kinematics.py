@@ -22,7 +22,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import ClosureError, StrokeError
+from ..errors import ClosureError, ParameterError, StrokeError
+from ..vocabulary import HUMAN_JOINTS
 from .params import LegParams
 
 __all__ = [
@@ -36,7 +37,7 @@ __all__ = [
     "spring_reference_length_m",
 ]
 
-ACTUATED = ("waist", "hip", "knee", "ankle")
+ACTUATED = HUMAN_JOINTS
 """The four human joints, in the order of ``θ1…θ4``."""
 
 POINTS = ("O", "A1", "A2", "A3", "A4", "A5", "A6", "toe")
@@ -169,7 +170,7 @@ def closed_form(theta_rad: ArrayLike, params: LegParams, *, check: bool = True) 
     """
     theta = np.asarray(theta_rad, dtype=float)
     if theta.shape[-1:] != (4,):
-        raise ValueError(
+        raise ParameterError(
             f"theta_rad must have a last axis of 4 angles, however its shape is {theta.shape}"
         )
     t = tuple(theta[..., i] for i in range(4))
