@@ -223,13 +223,18 @@ class _FileElementError(ExoPinError):
 
     hint = ""
 
-    def __init__(self, path: object, element: str, problem: str, hint: str | None = None) -> None:
+    def __init__(
+        self,
+        path: object,
+        element: str,
+        problem: str,
+        hint: str | None = None,
+        options: tuple[str, ...] | None = None,
+    ) -> None:
         self.path = str(path)
         self.element = element
         self.problem = problem
-        if hint is not None:
-            self.hint = hint
-        super().__init__(f"{self.path}: {element}: {problem}")
+        super().__init__(f"{self.path}: {element}: {problem}", hint=hint, options=options)
 
 
 class MotionFileError(_FileElementError):
@@ -297,7 +302,8 @@ class WearerError(ExoPinError):
         hint: what the user can do about it.
     """
 
-    def __init__(self, problem: str, hint: str = "") -> None:
+    def __init__(
+        self, problem: str, hint: str = "", options: tuple[str, ...] | None = None
+    ) -> None:
         self.problem = problem
-        self.hint = hint
-        super().__init__(problem)
+        super().__init__(problem, hint=hint, options=options)

@@ -314,10 +314,7 @@ def test_cli_writes_prints_and_refuses_to_overwrite(tmp_path, capsys) -> None:
     out.write_text("keep me")
     assert main(["export", "--mjcf", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err == (
-        f"exo-pin export: error: {out} exists; pass --force to overwrite it\n"
-        "  hint: export another mechanism file, or write to another file name\n"
-    )
+    assert err == f"exo-pin export: error: {out} exists; pass --force to overwrite it\n"
     assert out.read_text() == "keep me"
 
     assert main(["export", "--mjcf", str(out), "--force"]) == 0

@@ -307,4 +307,4 @@ def test_exo_pin_id_from_options_equals_the_setup(tmp_path: Path) -> None:
 def test_exo_pin_id_errors_are_one_line(tmp_path: Path, capsys) -> None:
     assert main(["id", "--model", str(tmp_path / "m.osim"), "--motion", "x.mot"]) == 2
     err = [s for s in capsys.readouterr().err.splitlines() if not s.startswith("[")]
-    assert err[0].startswith("exo-pin id: error: ") and "m.osim: --model: file not found" in err[0]
+    assert err[0].startswith("exo-pin id: error: ") and "m.osim: model: file not found" in err[0]

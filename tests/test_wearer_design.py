@@ -150,7 +150,7 @@ def test_on_bounds_detection(trial, setting):
 
 def test_unknown_coordinate_is_refused(trial):
     names = tuple(c.name for c in trial.human.coordinates)
-    with pytest.raises(ExoPinError, match="--coordinates: the model has no coordinate 'elbow'"):
+    with pytest.raises(ExoPinError, match="coordinates: the model has no coordinate 'elbow'"):
         select_coordinates(names, ("elbow",))
     assert [names[i] for i in select_coordinates(names, ("hip",))] == [
         "hip_flexion_r",

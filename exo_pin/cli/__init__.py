@@ -24,6 +24,10 @@ FLAGS = {
     "heel_strikes": ("heel_strikes", "--heel-strikes T0 T1"),
     "grf": ("grf", "--grf FILE"),
     "csv_layout": ("columns", "--columns hip=COL,knee=COL,ankle=COL[,pelvis=COL]"),
+    "force": ("force", "--force"),
+    "allow_missing": ("allow_missing", "--allow-missing"),
+    "external_loads": ("external_loads", "--external-loads FILE"),
+    "time_range": ("start", "--start T0 --end T1"),
 }
 """Library option → (the command's argument, its flag): how the CLI names an error's options."""
 

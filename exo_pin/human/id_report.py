@@ -189,7 +189,8 @@ def check_writable(paths: Sequence[Path], force: bool = False) -> None:
                 p,
                 "output",
                 "exists and was not written by exo-pin; it is kept",
-                hint="choose another --out folder, or pass --force to overwrite it",
+                hint="choose another output folder, or allow replacing the file",
+                options=("force",),
             )
 
 

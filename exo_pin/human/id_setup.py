@@ -127,7 +127,7 @@ def setup_from_options(
     end: float | None = None,
 ) -> IDSetup:
     """An :class:`IDSetup` from command-line style options (files checked to exist)."""
-    for what, p in (("--model", model), ("--motion", motion), ("--external-loads", external_loads)):
+    for what, p in (("model", model), ("motion", motion), ("external loads", external_loads)):
         if p is not None and not Path(p).is_file():
             raise SetupFileError(p, what, "file not found")
     return IDSetup(

@@ -138,7 +138,8 @@ def _check_columns(
             "column labels",
             f"no column for the model's coordinate(s) {', '.join(unlocked)} "
             f"(model {hm.path.name}); OpenSim would hold them at their default values",
-            hint="add the columns, or allow missing coordinates (--allow-missing) to use defaults",
+            hint="add the columns, or allow missing coordinates to hold them at their defaults",
+            options=("allow_missing",),
         )
     return cols, coords, [c.name for c in missing]
 

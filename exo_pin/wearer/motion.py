@@ -137,7 +137,8 @@ def _close(
             raise WearerError(
                 f"{when}: the CS of side {side} cannot follow: it would need L = "
                 f"{L * 1000:.1f} mm, outside its stroke [{lo * 1000:.0f}, {hi * 1000:.0f}] mm",
-                hint="pass --no-stroke-check to compute through it, or move the CS pin (a5_mm)",
+                hint="compute through it without the stroke check, or move the CS pin (a5_mm)",
+                options=("check_stroke",),
             )
         vals = (phi, float(np.arctan2(r[1], r[0])) - phi, float(np.arctan2(c[1], c[0])) - phi, L)
         for idx, val in zip(leg.q_idx, vals, strict=True):

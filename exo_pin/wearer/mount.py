@@ -82,7 +82,7 @@ class Mount:
 
     def with_load(self, load_kg: float) -> Mount:
         """The same mount carrying ``load_kg`` [kg] (validated)."""
-        return replace(self, load_kg=_load(self.path, "--load-kg", load_kg))
+        return replace(self, load_kg=_load(self.path, "load_kg", load_kg))
 
     def only(self, side: str) -> Mount:
         """The mount with the device on one side only."""

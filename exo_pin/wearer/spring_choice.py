@@ -1,4 +1,4 @@
-"""The spring chosen for walking: ``exo-pin optimise --wearer``.
+"""The spring chosen for walking (the wearer variant of ``exo-pin optimise``).
 
 Per geometry (CS pin ``a5``) the wearer's moments are affine in ``(k, F0)`` and
 :func:`exo_pin.wearer.spring_design.exact_optimum` gives the global optimum exactly; with ``a5``
@@ -279,6 +279,7 @@ def _search_a5(
 
 def _no_a5(lo: float, hi: float) -> ParameterError:
     return ParameterError(
-        f"the CS leaves its stroke for every a5 in [{lo:g}, {hi:g}] mm on this motion: pass "
-        "--no-stroke-check to compute through it, or change l6_mm/l7_mm"
+        f"the CS leaves its stroke for every a5 in [{lo:g}, {hi:g}] mm on this motion",
+        hint="compute through it without the stroke check, or change l6_mm/l7_mm",
+        options=("check_stroke",),
     )

@@ -69,7 +69,7 @@ def select_coordinates(names: tuple[str, ...], wanted: tuple[str, ...] | None) -
         ]
         if not hits:
             raise ParameterError(
-                f"--coordinates: the model has no coordinate {w!r}; it has {', '.join(names)}"
+                f"coordinates: the model has no coordinate {w!r}; it has {', '.join(names)}"
             )
         out += [i for i in hits if i not in out]
     return tuple(out)

@@ -65,7 +65,8 @@ def load_trial(setup: IDSetup | str | Path, human: HumanModel | None = None) -> 
         raise WearerError(
             f"{s.path or s.coordinates_file}: no external loads: the wearer study needs the "
             "measured ground reactions",
-            hint="give --external-loads GRF.xml (or a setup that names one)",
+            hint="give the ground reactions (an ExternalLoads .xml, or a setup that names one)",
+            options=("external_loads",),
         )
     hm = (
         human if human is not None else load_osim(s.model_file, s.forces_to_exclude or ("Muscles",))
@@ -82,7 +83,8 @@ def load_trial(setup: IDSetup | str | Path, human: HumanModel | None = None) -> 
         raise WearerError(
             f"the motion's frames [{t0:.4f}, {t1:.4f}] s leave the force plates' time range "
             f"[{gt0:.4f}, {gt1:.4f}] s of {Path(s.external_loads_file).name}",
-            hint="trim the time range (--start/--end) to the ground reactions' span",
+            hint="trim the time range to the ground reactions' span",
+            options=("time_range",),
         )
     loads = _point_loads(ext, hm, result.times, result.q)
     return WearerTrial(hm, result, loads, Path(s.coordinates_file).name)
