@@ -20,6 +20,8 @@ __all__ = ["DEFAULT_PARAMS_PATH", "LegParams", "load_params"]
 DEFAULT_PARAMS_PATH = Path(__file__).resolve().parents[2] / "urdf" / "exo_leg.toml"
 
 _SECTIONS = ("geometry", "mass", "spring", "environment")
+_OTHER_SECTIONS = ("links",)
+"""Sections read by other modules (``[links]``: :mod:`exo_pin.links.sections`)."""
 
 
 @dataclass(frozen=True)
@@ -134,8 +136,12 @@ def load_params(path: str | Path = DEFAULT_PARAMS_PATH) -> LegParams:
         raise ParameterError(f"{path}: not valid TOML: {exc}") from None
     flat: dict[str, float] = {}
     for section, values in data.items():
+        if section in _OTHER_SECTIONS:
+            continue
         if section not in _SECTIONS or not isinstance(values, dict):
-            raise ParameterError(f"{path}: unknown section [{section}]; expected {list(_SECTIONS)}")
+            raise ParameterError(
+                f"{path}: unknown section [{section}]; expected {list(_SECTIONS + _OTHER_SECTIONS)}"
+            )
         flat.update(values)
     known = set(LegParams.names())
     unknown = sorted(set(flat) - known)
