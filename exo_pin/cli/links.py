@@ -1,0 +1,176 @@
+"""``exo-pin links``: loads, stresses and deflection along the rear chain, and the flexible check.
+
+Uses the same samples as ``exo-pin torques`` with the same options.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from ._args import number_arg
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "links",
+        help="N, V, M, stress and deflection along l4, l5 and the CS; flexible-link check",
+    )
+    p.add_argument(
+        "--gait",
+        default=None,
+        help="gait file (.mot/.sto/.gcd/.csv); default: "
+        "the normative curves shipped with gaitutils",
+    )
+    p.add_argument("--side", default="r", choices=("r", "l"), help="which leg (default r)")
+    p.add_argument(
+        "--stiffness",
+        type=number_arg("N/mm"),
+        default=None,
+        help="CS stiffness [N/mm] (default: the parameter file's)",
+    )
+    p.add_argument("--preload", type=number_arg("N"), default=None, help="CS preload F0 [N]")
+    p.add_argument(
+        "--compression-only",
+        action="store_true",
+        help="the spring cannot pull: F = max(0, F0 + k·(L_ref − L))",
+    )
+    p.add_argument("--samples", type=int, default=None, help="samples per cycle (default 100)")
+    p.add_argument(
+        "--params",
+        default=None,
+        help="parameter TOML with a [links] table (default: urdf/exo_leg.toml)",
+    )
+    p.add_argument(
+        "--no-stroke-check",
+        action="store_true",
+        help="compute even where the CS leaves its stroke (reported)",
+    )
+    p.add_argument("--stations", type=int, default=21, help="stations per link (>= 21)")
+    p.add_argument(
+        "--modes",
+        type=int,
+        default=3,
+        choices=(1, 2, 3),
+        help="bending modes per flexible link (default 3)",
+    )
+    p.add_argument("--out", default="results", help="output folder (default results/)")
+    p.set_defaults(func=run)
+
+
+def _cell(peak: dict, scale: float = 1.0, fmt: str = ".1f") -> str:
+    return f"{abs(peak['value']) * scale:>9{fmt}}{peak['station_m'] * 1000:>6.0f}"
+
+
+def format_summary(summary: dict) -> str:
+    """The printed table of ``exo-pin links``."""
+    sec = summary["section"]
+    lines = [
+        f"tube {sec['outer_diameter_mm']:g} × {sec['wall_mm']:g} mm, E = {sec['E_GPa']:g} GPa, "
+        f"yield {sec['yield_MPa']:g} MPa (assumed); {summary['n_samples']} samples × "
+        f"{summary['n_stations']} stations",
+        "",
+        "peak over the cycle (at station [mm] from the first end); SF = yield / peak |stress|",
+        f"{'link':<12}{'|N| [N]':>9}{'at':>6}{'|V| [N]':>10}{'at':>6}{'|M| [N·m]':>11}{'at':>6}"
+        f"{'|σ| [MPa]':>11}{'at':>6}{'SF':>8}{'buckling':>10}",
+    ]
+    for name, lk in summary["links"].items():
+        margin = lk["buckling_margin"]
+        lines.append(
+            f"{name:<12}{_cell(lk['peak_N_N'])} {_cell(lk['peak_V_N'])}  "
+            f"{_cell(lk['peak_M_Nm'], 1, '.2f')}  {_cell(lk['peak_stress_Pa'], 1e-6, '.2f')}"
+            f"{lk['safety_factor_yield']:>8.1f}"
+            + (f"{margin:>10.0f}" if margin is not None else f"{'-':>10}")
+        )
+    lines.append("")
+    for name in ("l4", "l5"):
+        fl = summary["links"][name]["flexible"]
+        d = summary["links"][name]["deflection_worst_instant"]
+        freqs = ", ".join(f"{f:.1f}" for f in fl["frequencies_hz"])
+        lines.append(
+            f"{name}: modes {freqs} Hz; static deflection at the worst instant "
+            f"{abs(d['static_max_m']) * 1e6:.1f} µm, peak dynamic "
+            f"{fl['peak_dynamic_deflection_m'] * 1e6:.1f} µm"
+        )
+    fx = summary["flexible_vs_rigid"]
+    change = ", ".join(
+        f"{j} {fx['torque_change_peak_Nm'][j]:.2e} N·m ({fx['torque_change_pct_of_peak'][j]:.1e}%)"
+        for j in fx["torque_change_peak_Nm"]
+    )
+    lines.append(f"flexible − rigid torque, peak: {change}")
+    for row in summary.get("tube_scan", []):
+        lines.append(
+            f"  tube {row['outer_diameter_mm']:g} × {row['wall_mm']:g} mm: f1 "
+            f"{row['first_frequency_l4_hz']:.1f} Hz (l4), change "
+            f"{max(row['torque_change_pct']):.2g}% of the peak torque, SF "
+            f"{row['safety_factor_yield_l4_l5']:.2g}, buckling margin "
+            f"{row['buckling_margin_l4_l5']:.2g}"
+        )
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    import json
+    import time
+    from pathlib import Path
+
+    from ..dynamics.spring import SpringLaw
+    from ..links.sections import load_section
+    from ..links.study import CSV_COLUMNS, csv_rows, run_links_study
+    from ..mechanism.leg import load_leg
+    from ..report.links_plots import plot_deflection, plot_envelope
+    from ..study.torques import DEFAULT_SAMPLES, load_gait_input, run_torque_study
+
+    t0 = time.perf_counter()
+    out = Path(args.out)
+    print(
+        f"[1/4] reading and fitting the gait: {args.gait or 'default (gaitutils normal.gcd)'}",
+        flush=True,
+    )
+    gait = load_gait_input(args.gait, side=args.side)
+    mech = load_leg(args.params)
+    section = load_section(args.params)
+    params = mech.params
+    assert params is not None
+    k = params.k_N_per_mm if args.stiffness is None else args.stiffness
+    f0 = params.F0_N if args.preload is None else args.preload
+    spring = SpringLaw.from_user(
+        k, f0, float(mech.spring_reference_length_m), compression_only=args.compression_only
+    )
+    n = DEFAULT_SAMPLES if args.samples is None else args.samples
+    print(f"[2/4] torques at {n} samples, then the loads along the links", flush=True)
+    torques = run_torque_study(
+        gait, spring, n_samples=n, mech=mech, check_stroke=not args.no_stroke_check
+    )
+    study = run_links_study(torques, section, n_stations=args.stations, n_modes=args.modes)
+    out.mkdir(parents=True, exist_ok=True)
+    print("[3/4] writing links.csv and links.json", flush=True)
+    table, names = csv_rows(study)
+    csv_path = out / "links.csv"
+    with csv_path.open("w") as fh:
+        fh.write(",".join(CSV_COLUMNS) + "\n")
+        for row, name in zip(table, names, strict=True):
+            vals = [f"{v:.15g}" for v in row]
+            fh.write(",".join([vals[0], name, *vals[1:]]) + "\n")
+    summary = dict(study.summary)
+    summary["gait"] = {"source": gait.source, "side": gait.trial.side}
+    summary["spring"] = {
+        "k_N_per_mm": spring.k_N_per_mm,
+        "F0_N": spring.F0_N,
+        "compression_only": spring.compression_only,
+    }
+    summary["wearer"] = "not available yet (the wearer model does not exist)"
+    json_path = out / "links.json"
+    json_path.write_text(json.dumps(summary, indent=2) + "\n")
+    print("[4/4] drawing the figures", flush=True)
+    pngs = [
+        plot_envelope(study, out / "links_envelope_l4.png", "l4"),
+        plot_envelope(study, out / "links_envelope_l5.png", "l5"),
+        plot_deflection(study, out / "links_deflection.png"),
+    ]
+    print()
+    print(format_summary(summary))
+    print()
+    for path in (csv_path, json_path, *pngs):
+        print(f"wrote {path}")
+    print(f"done in {time.perf_counter() - t0:.1f} s")
+    return 0
