@@ -218,13 +218,13 @@ def periodic_response(
     m, k, c = beam.modal_mass_kg, beam.modal_stiffness_N_m, beam.modal_damping_N_s_m
     for j in range(beam.n_modes):
         lhs = m[j] * d2 + c[j] * d1 + np.diag(k[j] - m[j] * omega_rad_s**2)
-        try:
-            eta[:, j] = np.linalg.solve(lhs, force_N[:, j])
-        except np.linalg.LinAlgError:
+        if np.linalg.cond(lhs) > 1e12:
             raise ExoPinError(
                 f"{beam.link}: mode {j + 1} ({beam.frequencies_hz[j]:.3g} Hz) is at resonance "
-                "with the gait; the periodic response does not exist without damping"
-            ) from None
+                f"with a harmonic of the gait (period {period_s:.4g} s); the periodic response "
+                "does not exist without damping"
+            )
+        eta[:, j] = np.linalg.solve(lhs, force_N[:, j])
     return ModalResponse(beam, np.asarray(time_s, float), eta, d1 @ eta, d2 @ eta)
 
 
