@@ -24,6 +24,7 @@ EXPECTED = (
     "03_torques_spring.ipynb",
     "04_spring_design.ipynb",
     "05_meshcat_view.ipynb",
+    "08_flexible_links.ipynb",
 )
 KERNEL = "python3"
 CELL_TIMEOUT_S = 120

@@ -57,57 +57,6 @@ def add(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _cell(peak: dict, scale: float = 1.0, fmt: str = ".1f") -> str:
-    return f"{abs(peak['value']) * scale:>9{fmt}}{peak['station_m'] * 1000:>6.0f}"
-
-
-def format_summary(summary: dict) -> str:
-    """The printed table of ``exo-pin links``."""
-    sec = summary["section"]
-    lines = [
-        f"tube {sec['outer_diameter_mm']:g} × {sec['wall_mm']:g} mm, E = {sec['E_GPa']:g} GPa, "
-        f"yield {sec['yield_MPa']:g} MPa (assumed); {summary['n_samples']} samples × "
-        f"{summary['n_stations']} stations",
-        "",
-        "peak over the cycle (at station [mm] from the first end); SF = yield / peak |stress|",
-        f"{'link':<12}{'|N| [N]':>9}{'at':>6}{'|V| [N]':>10}{'at':>6}{'|M| [N·m]':>11}{'at':>6}"
-        f"{'|σ| [MPa]':>11}{'at':>6}{'SF':>8}{'buckling':>10}",
-    ]
-    for name, lk in summary["links"].items():
-        margin = lk["buckling_margin"]
-        lines.append(
-            f"{name:<12}{_cell(lk['peak_N_N'])} {_cell(lk['peak_V_N'])}  "
-            f"{_cell(lk['peak_M_Nm'], 1, '.2f')}  {_cell(lk['peak_stress_Pa'], 1e-6, '.2f')}"
-            f"{lk['safety_factor_yield']:>8.1f}"
-            + (f"{margin:>10.0f}" if margin is not None else f"{'-':>10}")
-        )
-    lines.append("")
-    for name in ("l4", "l5"):
-        fl = summary["links"][name]["flexible"]
-        d = summary["links"][name]["deflection_worst_instant"]
-        freqs = ", ".join(f"{f:.1f}" for f in fl["frequencies_hz"])
-        lines.append(
-            f"{name}: modes {freqs} Hz; static deflection at the worst instant "
-            f"{abs(d['static_max_m']) * 1e6:.1f} µm, peak dynamic "
-            f"{fl['peak_dynamic_deflection_m'] * 1e6:.1f} µm"
-        )
-    fx = summary["flexible_vs_rigid"]
-    change = ", ".join(
-        f"{j} {fx['torque_change_peak_Nm'][j]:.2e} N·m ({fx['torque_change_pct_of_peak'][j]:.1e}%)"
-        for j in fx["torque_change_peak_Nm"]
-    )
-    lines.append(f"flexible − rigid torque, peak: {change}")
-    for row in summary.get("tube_scan", []):
-        lines.append(
-            f"  tube {row['outer_diameter_mm']:g} × {row['wall_mm']:g} mm: f1 "
-            f"{row['first_frequency_l4_hz']:.1f} Hz (l4), change "
-            f"{max(row['torque_change_pct']):.2g}% of the peak torque, SF "
-            f"{row['safety_factor_yield_l4_l5']:.2g}, buckling margin "
-            f"{row['buckling_margin_l4_l5']:.2g}"
-        )
-    return "\n".join(lines)
-
-
 def run(args: argparse.Namespace) -> int:
     import json
     import time
@@ -115,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ..dynamics.spring import SpringLaw
     from ..links.sections import load_section
-    from ..links.study import CSV_COLUMNS, csv_rows, run_links_study
+    from ..links.study import CSV_COLUMNS, csv_rows, format_summary, run_links_study
     from ..mechanism.leg import load_leg
     from ..report.links_plots import plot_deflection, plot_envelope
     from ..study.torques import DEFAULT_SAMPLES, load_gait_input, run_torque_study
