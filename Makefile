@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup test lint format bench torques workspace gait optimise view urdf clean
+.PHONY: setup test lint format bench torques links workspace gait optimise view urdf clean
 
 setup: $(STAMP)
 
@@ -31,6 +31,9 @@ bench: setup
 
 torques: setup
 	$(VENV)/bin/exo-pin torques --out results
+
+links: setup
+	$(VENV)/bin/exo-pin links --out results
 
 workspace: setup
 	$(VENV)/bin/exo-pin workspace --step-deg 1 --out results
