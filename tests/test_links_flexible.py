@@ -139,3 +139,19 @@ def test_modes_out_of_range():
     with pytest.raises(ExoPinError, match="n_modes must be 1 … 50, however it is 0"):
         ModalBeam("l4", 1.0, 1.0, 1.0, n_modes=0)
     assert TubeSection().EI_Nm2 > 0
+
+
+def test_quasi_static_change_scales_as_the_compliance(case):
+    """Far below resonance the deflection, hence the torque change, is ∝ 1/(E·I)."""
+    st, loads, sec, period, system = case
+    changes = [
+        np.max(
+            np.abs(
+                flexible_torques(
+                    st.mech, st.result, loads, sec.with_changes(E_GPa=e), period, system=system
+                ).tau_change_Nm[:, :2]
+            )
+        )
+        for e in (690.0, 1380.0)
+    ]
+    assert changes[0] / changes[1] == pytest.approx(2.0, rel=5e-4)

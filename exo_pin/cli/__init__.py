@@ -52,6 +52,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             tail = "\n".join(log.strip().splitlines()[-15:])
             print(f"  solver log (last lines):\n{tail}", file=sys.stderr)
         hint = HINTS.get(type(exc).__name__)
-        if hint and args.command in ("torques", "optimise", "view"):
+        if hint and args.command in ("torques", "links", "optimise", "view"):
             print(f"  hint: {hint}", file=sys.stderr)
         return 2

@@ -78,7 +78,9 @@ class LinksStudy:
         return s, pinned_deflection_m(s, m[sample], self.section.EI_Nm2)
 
 
-def _peak(values: NDArray[np.float64], t: NDArray[np.float64], s: NDArray[np.float64]) -> dict:
+def _peak(
+    values: NDArray[np.float64], t: NDArray[np.float64], s: NDArray[np.float64]
+) -> dict[str, float]:
     i, j = np.unravel_index(int(np.argmax(np.abs(values))), values.shape)
     return {"value": float(values[i, j]), "time_s": float(t[i]), "station_m": float(s[j])}
 
