@@ -65,8 +65,11 @@ class LinksStudy:
         """The sample of the largest ``|σ|`` on the link."""
         return int(np.argmax(np.max(np.abs(self.stress_Pa[link]), axis=1)))
 
-    def static_deflection(self, link: str, sample: int) -> tuple[NDArray[np.float64], ...]:
-        """Stations ``(_FINE,)`` and the Euler–Bernoulli deflection along ``n`` at a sample [m].
+    def static_deflection(
+        self, link: str, sample: int | None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Stations ``(_FINE,)`` and the Euler–Bernoulli deflection along ``n`` at a sample [m]
+        (``(_FINE,)``), or at every sample (``(N, _FINE)``) for ``sample=None``.
 
         Only for the pinned–pinned members ``l4`` and ``l5`` (the CS members sit in a slide).
         """
@@ -75,7 +78,8 @@ class LinksStudy:
         ld = self.loads[link]
         s = np.linspace(0, ld.length_m, _FINE)
         _, _, m = ld.internal(s)
-        return s, pinned_deflection_m(s, m[sample], self.section.EI_Nm2)
+        w = pinned_deflection_m(s, m, self.section.EI_Nm2)
+        return s, w if sample is None else w[sample]
 
 
 def _peak(
@@ -121,6 +125,13 @@ def _link_summary(study: LinksStudy, link: str) -> dict[str, Any]:
             "time_s": float(t[k]),
             "static_max_m": float(w[j]),
             "station_m": float(x[j]),
+        }
+        x_all, w_all = study.static_deflection(link, None)
+        i_c, j_c = np.unravel_index(int(np.argmax(np.abs(w_all))), w_all.shape)
+        out["deflection_over_cycle"] = {
+            "static_max_m": float(w_all[i_c, j_c]),
+            "time_s": float(t[i_c]),
+            "station_m": float(x_all[j_c]),
         }
         out["flexible"] = {
             "frequencies_hz": [float(v) for v in beam.frequencies_hz],
