@@ -222,7 +222,9 @@ def periodic_response(
             raise ExoPinError(
                 f"{beam.link}: mode {j + 1} ({beam.frequencies_hz[j]:.3g} Hz) is at resonance "
                 f"with a harmonic of the gait (period {period_s:.4g} s); the periodic response "
-                "does not exist without damping"
+                "does not exist without damping",
+                hint="give the modes damping (modal_damping_ratio in the [links] table) or "
+                "choose another tube",
             )
         eta[:, j] = np.linalg.solve(lhs, force_N[:, j])
     return ModalResponse(beam, np.asarray(time_s, float), eta, d1 @ eta, d2 @ eta)

@@ -246,7 +246,9 @@ def link_loads(mech: Mechanism, result: TorqueResult) -> dict[str, LinkLoads]:
                 f"at t = {t[i]:.4f} s the CS is {length_cs * 1000:.3f} mm long: the rod and the "
                 f"cylinder overlap by {overlap * 1000:.3f} mm, outside (0, "
                 f"{min(lengths['l6'], lengths['l7']) * 1000:.1f}] mm, so the slide's bearings "
-                "are undefined; the gait leaves the CS stroke"
+                "are undefined; the gait leaves the CS stroke",
+                hint="give the CS more overlap (a longer l6_mm or l7_mm) or move its pin "
+                "(a5_mm), in a copy of the parameter file",
             )
         f_spring = float(f_slide @ e_c)
         transverse = float(f_slide @ n_c)

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ExoPinError
+from ..errors import ExoPinError, ParameterError
 from ..study.torques import JOINTS, TorqueStudy
 from .coupling import FLEXIBLE_LINKS, FlexibleResult, chain_system, flexible_torques
 from .flexible import fe_frequencies_hz
@@ -207,7 +207,10 @@ def run_links_study(
             :func:`exo_pin.links.loads.link_loads`).
     """
     if n_stations < DEFAULT_STATIONS:
-        raise ExoPinError(f"--stations must be at least {DEFAULT_STATIONS}, got {n_stations}")
+        raise ParameterError(
+            f"--stations must be at least {DEFAULT_STATIONS}, got {n_stations}",
+            hint=f"ask for {DEFAULT_STATIONS} stations or more",
+        )
     loads = link_loads(torques.mech, torques.result)
     stations, nn, vv, mm, sig = {}, {}, {}, {}, {}
     for k in LINK_NAMES:
