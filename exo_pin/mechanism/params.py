@@ -22,6 +22,8 @@ DEFAULT_PARAMS_PATH = Path(str(importlib.resources.files("exo_pin") / "urdf" / "
 """The default parameter file, installed with the package (``urdf/`` of the project)."""
 
 _SECTIONS = ("geometry", "mass", "spring", "environment")
+_OTHER_SECTIONS = ("links",)
+"""Sections read by other modules (``[links]``: :mod:`exo_pin.links.sections`)."""
 
 
 @dataclass(frozen=True)
@@ -130,8 +132,12 @@ def load_params(path: str | Path = DEFAULT_PARAMS_PATH) -> LegParams:
         raise ParameterError(f"{path}: not valid TOML: {exc}") from None
     flat: dict[str, float] = {}
     for section, values in data.items():
+        if section in _OTHER_SECTIONS:
+            continue
         if section not in _SECTIONS or not isinstance(values, dict):
-            raise ParameterError(f"{path}: unknown section [{section}]; expected {list(_SECTIONS)}")
+            raise ParameterError(
+                f"{path}: unknown section [{section}]; expected {list(_SECTIONS + _OTHER_SECTIONS)}"
+            )
         flat.update(values)
     known = set(LegParams.names())
     unknown = sorted(set(flat) - known)
