@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from .batched_route import batched_available, close_and_solve
 from .closure import dependent_motion, loop_jacobian, solve_closure
 from .errors import ClosureError, ExoPinError
 from .model import Mechanism, study_from_leg_q
@@ -284,7 +285,12 @@ def work_per_joint(
 
 
 def leg_torques(
-    mech: Mechanism, traj: Trajectory, spring: SpringLaw, *, check_limits: bool = True
+    mech: Mechanism,
+    traj: Trajectory,
+    spring: SpringLaw,
+    *,
+    check_limits: bool = True,
+    batched: bool = True,
 ) -> TorqueResult:
     """The human-joint torques of the leg over a trajectory, with and without the spring.
 
@@ -294,20 +300,35 @@ def leg_torques(
             the human joints are the study's angles).
         spring: the CS spring law.
         check_limits: stop when the CS leaves its stroke.
+        batched: use the batched route (:mod:`exo_pin.batched_route`) where it applies; with
+            ``False`` every sample goes through Pinocchio one call at a time (the reference).
 
     Raises:
         ClosureError: the gait leaves the workspace (names the time and the angles).
     """
     if mech.spring_joint is None:
         raise ExoPinError("the mechanism declares no spring joint; leg_torques needs the leg")
-    motion = close_trajectory(mech, traj, check_limits=check_limits)
     # One system for both: [S Jᵀ][u0; λ0] = rnea and [S Jᵀ][c; μ] = e_spring, then
     # with the spring (u; λ) = (u0; λ0) − F·(c; μ), exactly (the system is linear).
-    lhs, rnea = _system(mech, motion.q, motion.v, motion.a)
-    assert rnea is not None
-    e_spring = np.zeros_like(rnea)
-    e_spring[:, mech.idx_q(mech.spring_joint)] = 1.0
-    sol = _solve(lhs, np.stack([rnea, e_spring], axis=-1))
+    if batched and batched_available(mech):
+        batch = close_and_solve(
+            mech,
+            traj.time_s,
+            traj.q_act,
+            traj.v_act,
+            traj.a_act,
+            source=traj.source,
+            check_limits=check_limits,
+        )
+        motion = ClosedMotion(batch.q, batch.v, batch.a)
+        sol = np.stack([batch.sol_rnea, batch.sol_spring], axis=-1)
+    else:
+        motion = close_trajectory(mech, traj, check_limits=check_limits)
+        lhs, rnea = _system(mech, motion.q, motion.v, motion.a)
+        assert rnea is not None
+        e_spring = np.zeros_like(rnea)
+        e_spring[:, mech.idx_q(mech.spring_joint)] = 1.0
+        sol = _solve(lhs, np.stack([rnea, e_spring], axis=-1))
     n_act = len(mech.actuated)
     force = spring.force(motion.q[:, mech.idx_q(mech.spring_joint)])
     with_spring = sol[..., 0] - force[:, None] * sol[..., 1]
