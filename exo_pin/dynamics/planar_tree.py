@@ -25,8 +25,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .errors import ExoPinError
-from .symbolic import _read_joints
+from ..errors import ExoPinError
 
 __all__ = ["NotPlanarError", "PlanarState", "PlanarTree", "planar_tree"]
 
@@ -202,6 +201,54 @@ class PlanarTree:
         return tau
 
 
+@dataclass(frozen=True)
+class _Spec:
+    id: int
+    name: str
+    kind: str
+    axis: np.ndarray
+    parent: int
+    idx_v: int
+    placement_rotation: np.ndarray
+    placement_translation: np.ndarray
+    armature: float
+
+
+_AXES = {"X": 0, "Y": 1, "Z": 2}
+
+
+def _read_joints(model: pin.Model) -> list[_Spec]:
+    """Each joint's kind, unit axis (joint frame) and placement; 1-dof R/P joints only."""
+    out = []
+    for jid in range(1, model.njoints):
+        joint, name = model.joints[jid], model.names[jid]
+        short = joint.shortname()
+        if short in ("JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned"):
+            axis = np.asarray(joint.extract().axis, dtype=float).reshape(3)
+            axis = axis / np.linalg.norm(axis)
+            kind = "revolute" if "Revolute" in short else "prismatic"
+        elif len(short) == 12 and short[:11] in ("JointModelR", "JointModelP"):
+            axis = np.eye(3)[_AXES[short[-1]]]
+            kind = "revolute" if short[10] == "R" else "prismatic"
+        else:
+            raise NotPlanarError(f"joint {name!r} is a {short}, not a 1-dof revolute/prismatic")
+        placement = model.jointPlacements[jid]
+        out.append(
+            _Spec(
+                id=jid,
+                name=name,
+                kind=kind,
+                axis=axis,
+                parent=int(model.parents[jid]),
+                idx_v=int(joint.idx_v),
+                placement_rotation=np.array(placement.rotation),
+                placement_translation=np.array(placement.translation),
+                armature=float(model.armature[joint.idx_v]),
+            )
+        )
+    return out
+
+
 def _about_y(rot: np.ndarray, tol: float = 1e-12) -> float | None:
     """The angle of a rotation about +y, or ``None`` if it is not one."""
     off = [rot[0, 1], rot[1, 0], rot[1, 2], rot[2, 1], rot[1, 1] - 1.0]
@@ -214,9 +261,9 @@ def planar_tree(model: pin.Model) -> PlanarTree:
     """Read a model whose joints all move in the world x–z plane.
 
     Raises:
-        NotPlanarError: a joint rotates about another axis, slides out of the plane, or is
-            placed with a rotation about another axis; or gravity leaves the plane.
-        UnsupportedJointError: a joint that is not 1-dof revolute or prismatic.
+        NotPlanarError: a joint rotates about another axis, slides out of the plane, is placed
+            with a rotation about another axis, or is not 1-dof revolute/prismatic; or gravity
+            leaves the plane.
     """
     joints = []
     grav = np.array(model.gravity.linear, dtype=float)

@@ -1,10 +1,11 @@
 """The torque route over a whole trajectory at once: closure, motion and ``[S Jᵀ]`` solves.
 
-For a planar mechanism (:mod:`exo_pin.planar_batch`) every step runs on the whole batch of
+For a planar mechanism (:mod:`exo_pin.dynamics.planar_tree`) every step runs on the whole batch of
 samples instead of one Pinocchio call per sample:
 
-- **closure:** seeded by the leg's vectorised closed form (:func:`exo_pin.kinematics.closed_form`)
-  when the mechanism is the leg, then refined by batched Newton on the loop residual until
+- **closure:** seeded by the leg's vectorised closed form
+  (:func:`exo_pin.mechanism.kinematics.closed_form`), then refined by batched Newton on the
+  loop residual until
   ``‖r‖∞ ≤ tol``;
 - **motion:** ``G = [I; −J_p⁻¹·J_a]`` and the drift ``γ = J̇·v`` batched, so
   ``v_p = −J_p⁻¹·J_a·v_a`` and ``a_p = −J_p⁻¹·(J_a·a_a + γ)``;
@@ -23,11 +24,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .closure import _check_limits, _describe
-from .errors import ClosureError, ExoPinError
-from .kinematics import closed_form
-from .model import Mechanism, leg_q_from_study
-from .planar_batch import NotPlanarError, PlanarState, PlanarTree, planar_tree
+from ..errors import ClosureError, ExoPinError
+from ..mechanism.closure import _check_limits, _describe
+from ..mechanism.kinematics import closed_form
+from ..mechanism.leg import leg_q_from_study
+from ..mechanism.model import Mechanism
+from .planar_tree import NotPlanarError, PlanarState, PlanarTree, planar_tree
 
 __all__ = ["CHUNK", "BatchedSystem", "batched_available", "close_and_solve"]
 
