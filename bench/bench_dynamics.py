@@ -2,7 +2,8 @@
 
 - closed-chain inverse dynamics (given q, v, a): the Pinocchio route (RNEA + loop Jacobians +
   batched 8×8 solves) and the CasADi mirror of the same model (mapped, and compiled to C);
-- the whole torque route per sample (closure + dependent motion + inverse dynamics, twice);
+- the whole torque route (closure + dependent motion + inverse dynamics, twice): batched, against
+  a Python loop of ``pin.rnea`` timed in the same run, and the per-sample reference route;
 - ``exo-pin torques`` end to end in a subprocess (imports, gait fit, torques, files, plots);
 - the spring design: the (k, F0) optimum once the model is built, and with a5 free.
 """
@@ -17,13 +18,20 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 from exo_pin.design.fixed_geometry import design_problem, optimise_spring, rms_closed_form
 from exo_pin.design.pin_position import optimise_spring_and_pin
-from exo_pin.dynamics.inverse import close_trajectory, inverse_dynamics, passive_forces
+from exo_pin.dynamics.inverse import (
+    close_trajectory,
+    inverse_dynamics,
+    leg_torques,
+    passive_forces,
+)
 from exo_pin.dynamics.spring import SpringLaw
 from exo_pin.mechanism.leg import load_leg
-from exo_pin.study.torques import load_gait_input, run_torque_study, sample_cycle
+from exo_pin.mechanism.model import Mechanism
+from exo_pin.study.torques import GaitInput, load_gait_input, run_torque_study, sample_cycle
 from exo_pin.symbolic.mirror import (
     CompilationFallbackWarning,
     closed_chain_inverse_dynamics,
@@ -33,6 +41,37 @@ from exo_pin.symbolic.mirror import (
 from .bench_kinematics import median_time
 
 Row = tuple[str, float, str]
+
+
+def route_against_rnea_loop(leg: Mechanism, gait: GaitInput, spring: SpringLaw) -> list[Row]:
+    """The whole torque route (``leg_torques``: closure, motion, ID with and without the spring)
+    against a Python loop of ``pin.rnea`` over the same closed states, timed in alternation."""
+    n = 1000
+    traj = sample_cycle(gait.fit, n)
+    motion = close_trajectory(leg, traj)
+    model, data = leg.model, leg.new_data()
+    q, v, a = motion.q, motion.v, motion.a
+
+    def rnea_loop() -> None:
+        for i in range(n):
+            pin.rnea(model, data, q[i], v[i], a[i])
+
+    def route() -> None:
+        leg_torques(leg, traj, spring)
+
+    t_loop, t_route = [], []
+    for _ in range(7):  # alternate, so both see the same machine load
+        t_loop.append(median_time(rnea_loop, repeats=3))
+        t_route.append(median_time(route, repeats=3))
+    loop_rate, route_rate = n / float(np.median(t_loop)), n / float(np.median(t_route))
+    short = sample_cycle(gait.fit, 200)
+    t_ref = median_time(lambda: leg_torques(leg, short, spring, batched=False), repeats=3)
+    return [
+        ("pinocchio rnea loop (Python, 1000 closed states)", loop_rate, "samples/s"),
+        ("whole torque route, batched (leg_torques, 1000 samples)", route_rate, "samples/s"),
+        ("whole torque route, per-sample reference (200 samples)", 200 / t_ref, "samples/s"),
+        ("whole torque route / pinocchio rnea loop (same run):", route_rate / loop_rate, ""),
+    ]
 
 
 def run() -> list[Row]:
@@ -62,10 +101,7 @@ def run() -> list[Row]:
     u_mir = np.array(comp.function(*args)[0]).T
     rows.append(("  max |u mirror − u Pinocchio|", float(np.max(np.abs(u_mir - u_pin))), "N·m"))
 
-    t = median_time(lambda: run_torque_study(gait, spring, mech=leg, n_samples=200), repeats=3)
-    rows.append(
-        ("whole torque route (closure, motion, ID ±spring), 200 samples", 200 / t, "samples/s")
-    )
+    rows += route_against_rnea_loop(leg, gait, spring)
 
     with tempfile.TemporaryDirectory() as tmp:
         exe = Path(sys.executable).with_name("exo-pin")
