@@ -12,11 +12,11 @@ import sys
 from collections.abc import Sequence
 
 from ..errors import ExoPinError
-from . import export, gait, optimise, torques, urdf, view, workspace
+from . import export, gait, optimise, sweep, torques, urdf, view, workspace
 
 __all__ = ["build_parser", "main"]
 
-_COMMANDS = (urdf, workspace, gait, torques, optimise, export, view)
+_COMMANDS = (urdf, workspace, gait, torques, optimise, sweep, export, view)
 
 HINTS = {
     "StrokeError": "the gait stretches or compresses the CS beyond its stroke: move the CS pin "

@@ -1,0 +1,114 @@
+"""``exo-pin sweep``: geometry × gaits, the exact spring per geometry, on Dask distributed."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "sweep",
+        help="sweep the device geometry over many gaits (exact spring per geometry, on Dask)",
+    )
+    space = p.add_mutually_exclusive_group(required=True)
+    space.add_argument(
+        "--grid",
+        default=None,
+        help="full grid NAME=LO:HI:N,... (e.g. a5_mm=20:150:14,l6_mm=120:180:4)",
+    )
+    space.add_argument("--lhs", type=int, default=None, help="N designs of a Latin hypercube")
+    p.add_argument("--ranges", default=None, help="with --lhs: NAME=LO:HI,...")
+    p.add_argument("--seed", type=int, default=0, help="seed of the Latin hypercube (default 0)")
+    p.add_argument(
+        "--gaits",
+        nargs="+",
+        default=["default-variants"],
+        help="gait files, folders, or default-variants (normal.gcd mean, ±1 SD, ±2 SD at three "
+        "stride times; the default)",
+    )
+    p.add_argument("--side", default="r", choices=("r", "l"), help="which leg (default r)")
+    p.add_argument("--samples", type=int, default=100, help="samples per cycle (default 100)")
+    p.add_argument(
+        "--objective", default="rms", choices=("rms",), help="rms torque [N·m] (exact; default)"
+    )
+    p.add_argument("--load-kg", default=None, help="carried loads (needs the wearer model)")
+    p.add_argument("--wearer", default=None, help="sweep on the wearer model (not available yet)")
+    p.add_argument("--params", default=None, help="parameter TOML (default: urdf/exo_leg.toml)")
+    p.add_argument("--out", default="results/sweep", help="output folder (default results/sweep)")
+    p.add_argument("--scheduler", default=None, help="an existing Dask scheduler tcp://HOST:PORT")
+    p.add_argument(
+        "--workers", type=int, default=None, help="local worker processes (default: cores)"
+    )
+    p.add_argument("--serial", action="store_true", help="run in this process, without Dask")
+    p.add_argument("--chunk-size", type=int, default=None, help="designs per task (default ~1 s)")
+    p.add_argument("--resume", action="store_true", help="compute only the chunks not on disk")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import os
+    import time
+
+    from ..errors import ExoPinError
+    from ..mechanism.params import DEFAULT_PARAMS_PATH, load_params
+    from ..sweep.gaits import load_sweep_gaits
+    from ..sweep.run import run_sweep
+    from ..sweep.space import SweepSpecError, grid_space, lhs_space
+
+    if args.wearer is not None or args.load_kg is not None:
+        raise ExoPinError(
+            "--wearer and --load-kg need the exoskeleton-on-the-wearer model, which does not "
+            "exist yet; sweep on the study's swing-leg model (without these options)"
+        )
+    if args.lhs is not None:
+        if args.ranges is None:
+            raise SweepSpecError("--ranges", "", "--lhs N needs --ranges NAME=LO:HI,...")
+        space = lhs_space(args.lhs, args.ranges, seed=args.seed)
+    else:
+        if args.ranges is not None:
+            raise SweepSpecError("--ranges", args.ranges, "--ranges goes with --lhs, not --grid")
+        space = grid_space(args.grid)
+    if args.samples < 8:
+        raise ExoPinError(f"--samples must be an integer >= 8, however it is {args.samples}")
+    base = load_params(args.params or DEFAULT_PARAMS_PATH)
+    gaits = load_sweep_gaits(list(args.gaits), args.samples, side=args.side)
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    where = (
+        "in this process" if args.serial
+        else f"on {args.scheduler}" if args.scheduler
+        else f"on a local Dask cluster of {workers} worker(s)"
+    )  # fmt: skip
+    print(f"sweep: {len(space)} designs ({space.spec}) × {len(gaits)} gaits, {where}", flush=True)
+    t0 = time.perf_counter()
+    res = run_sweep(
+        space, base, gaits, args.out, scheduler=args.scheduler, workers=workers,
+        serial=args.serial, resume=args.resume, chunk_size=args.chunk_size,
+        progress=not args.no_progress,
+    )  # fmt: skip
+    print(
+        f"{res.n_chunks} chunks of {res.chunk_size} designs, {res.computed_chunks} computed now "
+        f"in {res.compute_s:.1f} s ({res.designs_per_s:.1f} designs/s)"
+    )
+    b = res.best
+    print(f"feasible designs: {b['n_feasible']} of {b['n_designs']}")
+    for key, label in (("best_by_mean", "best by mean"), ("best_by_worst", "best by worst case")):
+        d = b[key]
+        if d is None:
+            print(f"{label}: none feasible")
+            continue
+        params = ", ".join(f"{k} = {v:g}" for k, v in d["parameters"].items())
+        print(
+            f"{label}: {params}; k = {d['k_N_per_mm']:.4g} N/mm, F0 = {d['F0_N']:.4g} N; "
+            f"rms mean {d['objective_mean_Nm']:.3f} N·m, worst {d['objective_worst_Nm']:.3f} N·m"
+        )
+    s = b["baseline"]
+    print(
+        f"the study's geometry: rms mean {s['objective_mean_Nm']:.3f} N·m, worst "
+        f"{s['objective_worst_Nm']:.3f} N·m (k = {s['k_N_per_mm']:.4g} N/mm, F0 = "
+        f"{s['F0_N']:.4g} N)" + ("" if s["feasible"] else f"; infeasible: {s['reason']}")
+    )
+    for name in ("sweep.parquet", "best.json", "pareto.png"):
+        print(f"wrote {os.path.join(args.out, name)}")
+    print(f"done in {time.perf_counter() - t0:.1f} s")
+    return 0

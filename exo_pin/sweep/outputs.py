@@ -1,0 +1,143 @@
+"""What a sweep writes: per-chunk and final parquet tables, ``best.json`` and the Pareto PNG."""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .evaluate import ROW_COLUMNS
+
+__all__ = ["best_designs", "concat_chunks", "design_table", "plot_pareto", "schema", "write_rows"]
+
+_INT = ("design", "gait_index")
+_STR = ("gait", "reason")
+_BOOL = ("feasible", "in_stroke")
+
+
+def schema(names: Sequence[str]) -> Any:
+    """The pyarrow schema of a sweep table: the swept parameters, then :data:`ROW_COLUMNS`."""
+    import pyarrow as pa
+
+    fields = [pa.field(n, pa.float64()) for n in names]
+    for c in ROW_COLUMNS:
+        kind = pa.int64() if c in _INT else pa.string() if c in _STR else pa.float64()
+        fields.append(pa.field(c, pa.bool_() if c in _BOOL else kind))
+    return pa.schema(fields)
+
+
+def write_rows(path: Path, rows: list[dict[str, Any]], names: Sequence[str]) -> None:
+    """Write rows as parquet, atomically (a reader sees all of the file or none of it)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pylist(rows, schema=schema(names))
+    tmp = path.with_name(f".{path.name}.tmp")
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)
+
+
+def concat_chunks(paths: Sequence[Path], out: Path, names: Sequence[str]) -> Any:
+    """Concatenate chunk files in order into ``out``; returns the table."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.concat_tables([pq.read_table(p, schema=schema(names)) for p in paths])
+    tmp = out.with_name(f".{out.name}.tmp")
+    pq.write_table(table, tmp)
+    os.replace(tmp, out)
+    return table
+
+
+def design_table(table: Any, names: Sequence[str]) -> dict[str, np.ndarray]:
+    """One entry per design (its first gait's row holds the design-level columns)."""
+    cols = table.to_pydict()
+    first = np.asarray(cols["gait_index"]) == 0
+    out = {c: np.asarray(cols[c])[first] for c in (*names, *ROW_COLUMNS)}
+    design = np.asarray(cols["design"])
+    peak = np.asarray(cols["spring_peak_force_N"], dtype=float)
+    use = np.asarray(cols["stroke_use"], dtype=float)
+    ids = out["design"]
+    order = np.searchsorted(ids, design)
+    out["spring_peak_force_max_N"] = np.full(ids.size, np.nan)
+    out["stroke_use_max"] = np.full(ids.size, np.nan)
+    with np.errstate(invalid="ignore"):
+        np.fmax.at(out["spring_peak_force_max_N"], order, peak)
+        np.fmax.at(out["stroke_use_max"], order, use)
+    return out
+
+
+def _design_record(d: dict[str, np.ndarray], i: int, names: Sequence[str]) -> dict[str, Any]:
+    return {
+        "design": int(d["design"][i]),
+        "parameters": {n: float(d[n][i]) for n in names},
+        "k_N_per_mm": float(d["k_N_per_mm"][i]),
+        "F0_N": float(d["F0_N"][i]),
+        "objective_mean_Nm": float(d["objective_mean_Nm"][i]),
+        "objective_worst_Nm": float(d["objective_worst_Nm"][i]),
+        "spring_peak_force_N": float(d["spring_peak_force_max_N"][i]),
+        "stroke_use_max": float(d["stroke_use_max"][i]),
+    }
+
+
+def best_designs(
+    table: Any, names: Sequence[str], baseline: dict[str, Any] | None, path: Path
+) -> dict[str, Any]:
+    """The best feasible design by the mean and by the worst case over the gaits → ``path``."""
+    d = design_table(table, names)
+    feasible = d["feasible"].astype(bool)
+    doc: dict[str, Any] = {
+        "objective": "rms: sqrt(mean over samples of the sum over joints of tau_i^2) [N·m]",
+        "n_designs": int(d["design"].size),
+        "n_feasible": int(np.sum(feasible)),
+        "best_by_mean": None,
+        "best_by_worst": None,
+        "baseline": baseline,
+    }
+    if np.any(feasible):
+        idx = np.flatnonzero(feasible)
+        doc["best_by_mean"] = _design_record(
+            d, int(idx[np.argmin(d["objective_mean_Nm"][idx])]), names
+        )
+        doc["best_by_worst"] = _design_record(
+            d, int(idx[np.argmin(d["objective_worst_Nm"][idx])]), names
+        )
+    path.write_text(json.dumps(doc, indent=2) + "\n")
+    return doc
+
+
+def plot_pareto(table: Any, names: Sequence[str], path: Path) -> None:
+    """Mean objective against the spring's peak force; feasible designs coloured by stroke use,
+    the non-dominated ones ringed, the others grey."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    d = design_table(table, names)
+    ok = d["feasible"].astype(bool)
+    fig = Figure(figsize=(7.0, 5.0), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    x, y = d["spring_peak_force_max_N"], d["objective_mean_Nm"]
+    bad = ~ok & np.isfinite(y)
+    ax.scatter(x[bad], y[bad], c="0.75", s=12, marker="x", label="infeasible (stroke, spring)")
+    if np.any(ok):
+        sc = ax.scatter(x[ok], y[ok], c=d["stroke_use_max"][ok], cmap="viridis", s=16,
+                        vmin=0.0, vmax=1.0, label="feasible")  # fmt: skip
+        fig.colorbar(sc, ax=ax, label="stroke use (largest over the gaits, of l6)")
+        xs, ys = x[ok], y[ok]
+        order = np.lexsort((ys, xs))
+        front, best = [], np.inf
+        for i in order:
+            if ys[i] < best:
+                front.append(i)
+                best = ys[i]
+        ax.plot(xs[front], ys[front], "o", mfc="none", mec="crimson", ms=9, label="Pareto front")
+    ax.set_xlabel("spring peak force, largest over the gaits [N]")
+    ax.set_ylabel("objective: rms torque, mean over the gaits [N·m]")
+    ax.set_title(f"{d['design'].size} designs, {int(np.sum(ok))} feasible")
+    ax.legend(loc="best", fontsize=8)
+    fig.savefig(path, dpi=110)

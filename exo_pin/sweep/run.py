@@ -1,0 +1,237 @@
+"""Run a sweep on Dask distributed: chunks of designs, gaits scattered once, results per chunk.
+
+By default a ``LocalCluster`` of worker processes on 127.0.0.1 (one thread each) is started;
+``scheduler="tcp://HOST:PORT"`` uses an existing cluster unchanged; ``serial=True`` runs in this
+process without Dask (the reference the distributed runs are tested against). Each finished
+chunk is written to ``OUT/chunks/chunk-NNNNNN.parquet`` by this process (workers need no shared
+disk), so an interrupted run leaves every finished chunk; ``resume=True`` computes only the
+missing ones. ``OUT/chunks/manifest.json`` records what the chunks belong to (a hash of the
+designs, the parameter file and the gait samples) and the chunk size, so a resumed run splits
+the designs exactly as the first one did and the final ``OUT/sweep.parquet`` is the same file.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ExoPinError
+from ..mechanism.params import LegParams
+from .evaluate import evaluate_chunk, evaluate_design
+from .gaits import SweepGait
+from .outputs import best_designs, concat_chunks, plot_pareto, write_rows
+from .space import DesignSpace
+
+__all__ = ["SweepResult", "run_sweep"]
+
+TARGET_CHUNK_S = 1.0
+"""The time one chunk should take on one worker [s]."""
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """What :func:`run_sweep` did.
+
+    Attributes:
+        out: the output folder.
+        n_designs, n_gaits, n_chunks: the sizes.
+        chunk_size: designs per chunk.
+        computed_chunks: chunks computed by this run (the others were on disk).
+        compute_s: wall time of the computing phase [s].
+        best: the content of ``best.json``.
+    """
+
+    out: Path
+    n_designs: int
+    n_gaits: int
+    n_chunks: int
+    chunk_size: int
+    computed_chunks: int
+    compute_s: float
+    best: dict[str, Any]
+
+    @property
+    def designs_per_s(self) -> float:
+        """Designs per second of the computing phase (all gaits each)."""
+        done = min(self.n_designs, self.computed_chunks * self.chunk_size)
+        return done / self.compute_s if self.compute_s > 0 else float("nan")
+
+
+def _fingerprint(space: DesignSpace, base: LegParams, gaits: Sequence[SweepGait]) -> str:
+    h = hashlib.sha256()
+    h.update(json.dumps([space.names, asdict(base)], sort_keys=True).encode())
+    h.update(np.ascontiguousarray(space.values).tobytes())
+    for g in gaits:
+        h.update(g.name.encode())
+        for arr in (g.time_s, g.q_act, g.v_act, g.a_act):
+            h.update(np.ascontiguousarray(arr).tobytes())
+    return h.hexdigest()
+
+
+def _progress(done: int, total: int, t0: float, stream: Any) -> None:
+    width = 30
+    fill = int(width * done / max(total, 1))
+    rate = done / max(time.perf_counter() - t0, 1e-9)
+    stream.write(f"\rsweep [{'#' * fill}{'.' * (width - fill)}] {done}/{total} chunks "
+                 f"({rate:.2f} chunks/s)")  # fmt: skip
+    if done == total:
+        stream.write("\n")
+    stream.flush()
+
+
+def _chunk_size(space: DesignSpace, base: LegParams, gaits: Sequence[SweepGait]) -> int:
+    """Designs per chunk so that one takes about :data:`TARGET_CHUNK_S` here."""
+    t0 = time.perf_counter()
+    evaluate_design(0, space.design(0), base, gaits)
+    per = max(time.perf_counter() - t0, 1e-4)
+    return int(max(1, min(len(space), round(TARGET_CHUNK_S / per))))
+
+
+def _prepare(
+    out: Path, fingerprint: str, n_designs: int, resume: bool, chunk_size: Callable[[], int]
+) -> int:
+    folder = out / "chunks"
+    manifest = folder / "manifest.json"
+    if resume and manifest.is_file():
+        doc = json.loads(manifest.read_text())
+        if doc.get("fingerprint") != fingerprint or doc.get("n_designs") != n_designs:
+            raise ExoPinError(
+                f"{manifest}: --resume needs the same designs, parameter file and gaits as the "
+                "interrupted run (its fingerprint differs); run without --resume to start over"
+            )
+        return int(doc["chunk_size"])
+    if folder.exists():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    size = chunk_size()
+    manifest.write_text(
+        json.dumps({"fingerprint": fingerprint, "n_designs": n_designs, "chunk_size": size})
+    )
+    return size
+
+
+def run_sweep(
+    space: DesignSpace,
+    base: LegParams,
+    gaits: Sequence[SweepGait],
+    out: str | Path,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    serial: bool = False,
+    resume: bool = False,
+    chunk_size: int | None = None,
+    progress: bool = True,
+) -> SweepResult:
+    """Evaluate every design on every gait and write the outputs (see the module docstring).
+
+    Raises:
+        ExoPinError: no designs or gaits, a resume that does not match the chunks on disk, or a
+            scheduler that cannot be reached.
+    """
+    if len(space) == 0 or not gaits:
+        raise ExoPinError("a sweep needs at least one design and one gait")
+    if chunk_size is not None and chunk_size < 1:
+        raise ExoPinError(f"--chunk-size must be >= 1, however it is {chunk_size}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    def pick_size() -> int:
+        return chunk_size if chunk_size else _chunk_size(space, base, gaits)
+
+    size = _prepare(out, _fingerprint(space, base, gaits), len(space), resume, pick_size)
+    n_chunks = -(-len(space) // size)
+    paths = [out / "chunks" / f"chunk-{c:06d}.parquet" for c in range(n_chunks)]
+    todo = [c for c in range(n_chunks) if not paths[c].is_file()]
+
+    def designs(c: int) -> list[tuple[int, dict[str, float]]]:
+        return [(i, space.design(i)) for i in range(c * size, min(len(space), (c + 1) * size))]
+
+    stream = sys.stderr
+    t0 = time.perf_counter()
+    done = n_chunks - len(todo)
+    if progress:
+        _progress(done, n_chunks, t0, stream)
+    if serial:
+        for c in todo:
+            write_rows(paths[c], evaluate_chunk(designs(c), base, gaits), space.names)
+            done += 1
+            if progress:
+                _progress(done, n_chunks, t0, stream)
+    elif todo:
+
+        def tick(k: int) -> None:
+            if progress:
+                _progress(done + k, n_chunks, t0, stream)
+
+        _run_dask(todo, designs, base, gaits, paths, space.names, scheduler, workers, tick)
+    compute_s = time.perf_counter() - t0
+    table = concat_chunks(paths, out / "sweep.parquet", space.names)
+    baseline_values = {n: float(getattr(base, n)) for n in space.names}
+    rows = evaluate_design(-1, baseline_values, base, gaits)
+    baseline = {
+        "parameters": baseline_values,
+        "feasible": bool(rows[0]["feasible"]),
+        "reason": rows[0]["reason"],
+        "k_N_per_mm": rows[0]["k_N_per_mm"],
+        "F0_N": rows[0]["F0_N"],
+        "objective_mean_Nm": rows[0]["objective_mean_Nm"],
+        "objective_worst_Nm": rows[0]["objective_worst_Nm"],
+    }
+    best = best_designs(table, space.names, baseline, out / "best.json")
+    plot_pareto(table, space.names, out / "pareto.png")
+    return SweepResult(out, len(space), len(gaits), n_chunks, size, len(todo), compute_s, best)
+
+
+def _run_dask(
+    todo: list[int],
+    designs: Callable[[int], list[tuple[int, dict[str, float]]]],
+    base: LegParams,
+    gaits: Sequence[SweepGait],
+    paths: list[Path],
+    names: Sequence[str],
+    scheduler: str | None,
+    workers: int | None,
+    tick: Callable[[int], object],
+) -> int:
+    """Submit the chunks, write each as it finishes; returns the number written."""
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    try:
+        if scheduler:
+            client = Client(scheduler, timeout="20s")
+        else:
+            cluster = LocalCluster(
+                n_workers=workers or 1, threads_per_worker=1, processes=True,
+                host="127.0.0.1", dashboard_address=None,
+            )  # fmt: skip
+            client = Client(cluster)
+    except (OSError, TimeoutError) as exc:
+        raise ExoPinError(f"cannot reach the Dask scheduler {scheduler!r}: {exc}") from None
+    written = 0
+    try:
+        shared = client.scatter({"gaits": list(gaits), "base": base}, broadcast=True)
+        futures = {
+            client.submit(evaluate_chunk, designs(c), shared["base"], shared["gaits"],
+                          pure=False, key=f"exo-pin-chunk-{c}-{id(paths)}"): c
+            for c in todo
+        }  # fmt: skip
+        for fut in as_completed(futures):
+            write_rows(paths[futures[fut]], fut.result(), names)
+            written += 1
+            tick(written)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return written
