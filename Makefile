@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup test lint format bench torques workspace gait optimise view urdf clean
+.PHONY: setup test lint format bench torques workspace gait optimise sweep view urdf clean
 
 setup: $(STAMP)
 
@@ -40,6 +40,9 @@ gait: setup
 
 optimise: setup
 	$(VENV)/bin/exo-pin optimise --out results
+
+sweep: setup
+	$(VENV)/bin/exo-pin sweep --grid a5_mm=20:150:14,l6_mm=120:180:4 --gaits default-variants --out results/sweep
 
 view: setup
 	$(VENV)/bin/exo-pin view

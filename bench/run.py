@@ -13,6 +13,7 @@ MODULES = [
     "bench.bench_symbolic",
     "bench.bench_dynamics",
     "bench.bench_design",
+    "bench.bench_sweep",
 ]
 
 

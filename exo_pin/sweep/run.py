@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import shutil
 import sys
 import time
@@ -46,7 +47,8 @@ class SweepResult:
         n_designs, n_gaits, n_chunks: the sizes.
         chunk_size: designs per chunk.
         computed_chunks: chunks computed by this run (the others were on disk).
-        compute_s: wall time of the computing phase [s].
+        compute_s: wall time of the computing phase [s] (on Dask: from scattering the gaits to
+            the last chunk written, without the cluster's start).
         best: the content of ``best.json``.
     """
 
@@ -173,8 +175,11 @@ def run_sweep(
             if progress:
                 _progress(done + k, n_chunks, t0, stream)
 
-        _run_dask(todo, designs, base, gaits, paths, space.names, scheduler, workers, tick)
-    compute_s = time.perf_counter() - t0
+        compute_s = _run_dask(
+            todo, designs, base, gaits, paths, space.names, scheduler, workers, tick
+        )
+    if serial or not todo:
+        compute_s = time.perf_counter() - t0
     table = concat_chunks(paths, out / "sweep.parquet", space.names)
     baseline_values = {n: float(getattr(base, n)) for n in space.names}
     rows = evaluate_design(-1, baseline_values, base, gaits)
@@ -192,6 +197,11 @@ def run_sweep(
     return SweepResult(out, len(space), len(gaits), n_chunks, size, len(todo), compute_s, best)
 
 
+def _warm_up() -> None:
+    """Import the evaluation (Pinocchio, the route) on a worker."""
+    import exo_pin.sweep.evaluate  # noqa: F401
+
+
 def _run_dask(
     todo: list[int],
     designs: Callable[[int], list[tuple[int, dict[str, float]]]],
@@ -202,8 +212,9 @@ def _run_dask(
     scheduler: str | None,
     workers: int | None,
     tick: Callable[[int], object],
-) -> int:
-    """Submit the chunks, write each as it finishes; returns the number written."""
+) -> float:
+    """Submit the chunks, write each as it finishes; returns the computing time [s] (from the
+    scatter of the gaits to the last chunk written, without starting the cluster)."""
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -213,13 +224,15 @@ def _run_dask(
         else:
             cluster = LocalCluster(
                 n_workers=workers or 1, threads_per_worker=1, processes=True,
-                host="127.0.0.1", dashboard_address=None,
+                host="127.0.0.1", dashboard_address=None, silence_logs=logging.CRITICAL,
             )  # fmt: skip
             client = Client(cluster)
     except (OSError, TimeoutError) as exc:
         raise ExoPinError(f"cannot reach the Dask scheduler {scheduler!r}: {exc}") from None
     written = 0
     try:
+        client.run(_warm_up)  # imports on every worker, outside the timed phase
+        t0 = time.perf_counter()
         shared = client.scatter({"gaits": list(gaits), "base": base}, broadcast=True)
         futures = {
             client.submit(evaluate_chunk, designs(c), shared["base"], shared["gaits"],
@@ -230,8 +243,9 @@ def _run_dask(
             write_rows(paths[futures[fut]], fut.result(), names)
             written += 1
             tick(written)
+        elapsed = time.perf_counter() - t0
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
-    return written
+    return elapsed
