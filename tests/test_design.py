@@ -123,12 +123,12 @@ def test_infeasible_bounds_are_reported(problem):
         rms_closed_form(p)
 
 
-def test_a_gait_no_spring_helps_returns_k0(problem):
+def test_a_gait_where_no_spring_helps_returns_k0(problem):
     # The CS does not load the ankle (its lever is 0), so weighting only the ankle...
     assert np.max(np.abs(problem.lever_m[:, 3])) < 1e-12
     p = dataclasses.replace(problem, weights=np.array([0.0, 0.0, 0.0, 1.0]))
     res = optimise_spring(p, "rms")
-    assert not res.no_spring_helps
+    assert not res.spring_helps
     assert res.k_N_per_m == 0.0 and res.F0_N == 0.0
 
 
@@ -169,14 +169,15 @@ def test_cli_writes_the_record(tmp_path, capsys):
         "k_N_per_mm",
         "F0_N",
         "objective_value",
-        "objective_at_k2",
-        "objective_at_k5_7995",
+        "objective_at_nominal_k",
+        "objective_at_study_k",
         "objective_no_spring",
         "active_constraints",
         "solver_status",
     ):
         assert key in doc
-    assert doc["objective_value"] <= min(doc["objective_at_k2"], doc["objective_at_k5_7995"])
+    assert doc["objective_value"] <= min(doc["objective_at_nominal_k"], doc["objective_at_study_k"])
+    assert (doc["nominal_k_N_per_mm"], doc["study_k_N_per_mm"]) == (2.0, 5.7995)
     assert (tmp_path / "optimise.png").stat().st_size > 10_000
     out = capsys.readouterr().out
     assert "at the study's k = 2 N/mm" in out and f"wrote {tmp_path / 'optimise.json'}" in out

@@ -23,21 +23,20 @@ import numpy as np
 import pytest
 
 from exo_pin.cli import main
-from exo_pin.errors import ParameterError
+from exo_pin.errors import OutputExistsError, ParameterError
 from exo_pin.mechanism.leg import LEG_POINT_FRAMES
 from exo_pin.mechanism.model import Mechanism
-from exo_pin.view.animation import (
+from exo_pin.view.animation import LegAnimation
+from exo_pin.view.camera import SideCamera
+from exo_pin.view.colours import (
     COMPRESSION_RGB,
     FORCE_LEVELS,
     TENSION_RGB,
     ZERO_FORCE_RGB,
-    LegAnimation,
-    OutputExistsError,
-    SideCamera,
     force_colour,
     force_level,
-    leg_trajectory_demo,
 )
+from exo_pin.view.demo import leg_trajectory_demo
 
 CHROMIUM = shutil.which("chromium")
 needs_chromium = pytest.mark.skipif(
@@ -226,9 +225,7 @@ def test_write_html_refuses_to_overwrite(demo: LegAnimation, tmp_path: Path) -> 
     target.write_text("keep me")
     with pytest.raises(OutputExistsError) as err:
         demo.write_html(target)
-    assert str(err.value) == (
-        f"{target} already exists; pass overwrite=True (exo-pin view: --force) to replace it"
-    )
+    assert str(err.value) == f"{target} already exists; pass overwrite=True to replace it"
     assert target.read_text() == "keep me"
 
 
@@ -240,9 +237,8 @@ def test_cli_view_html(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     first = target.stat().st_size
     assert main(["view", "--html", str(target), "--samples", "12"]) == 2
     err = capsys.readouterr().err
-    assert err.strip() == (
-        f"exo-pin view: error: {target} already exists; pass overwrite=True "
-        "(exo-pin view: --force) to replace it"
+    assert (
+        err.strip() == f"exo-pin view: error: {target} already exists; pass --force to replace it"
     )
     assert target.stat().st_size == first
     assert main(["view", "--html", str(target), "--samples", "16", "--force"]) == 0

@@ -25,17 +25,13 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ..errors import ExoPinError
+from ..errors import NotPlanarError
 
 __all__ = ["NotPlanarError", "PlanarState", "PlanarTree", "planar_tree"]
 
 F64 = NDArray[np.float64]
 Vec = tuple[F64, F64]
 """An in-plane vector field over the batch: ``(x, z)`` components, each ``(N,)``."""
-
-
-class NotPlanarError(ExoPinError):
-    """The model does not move in the world x–z plane (the batched route does not apply)."""
 
 
 @dataclass(frozen=True)

@@ -15,27 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ExoPinError
+from ..errors import SweepSpecError
 from ..mechanism.params import LegParams
 
 __all__ = ["SOLVED", "DesignSpace", "SweepSpecError", "grid_space", "lhs_space"]
 
 SOLVED = ("k_N_per_mm", "F0_N")
 """Parameters the sweep solves per geometry; they cannot be swept."""
-
-
-class SweepSpecError(ExoPinError, ValueError):
-    """A ``--grid``/``--ranges``/``--lhs`` specification cannot be read.
-
-    Args:
-        option: the command-line option (e.g. ``--grid``).
-        element: the comma-separated element at fault.
-        problem: what is wrong and what was expected.
-    """
-
-    def __init__(self, option: str, element: str, problem: str) -> None:
-        self.option, self.element, self.problem = option, element, problem
-        super().__init__(f"{option}: {element!r}: {problem}")
 
 
 @dataclass(frozen=True)
