@@ -218,7 +218,7 @@ class SweepSpecError(ExoPinError, ValueError):
     """
 
     hint = (
-        "write --grid NAME=LO:HI:N,... or --lhs N --ranges NAME=LO:HI,... with names of the "
+        "give NAME=LO:HI:N for a grid or NAME=LO:HI for a Latin hypercube, with names of the "
         "parameter file (not k_N_per_mm or F0_N, which are solved)"
     )
 
