@@ -255,3 +255,19 @@ def test_cli_refuses_what_does_not_exist_yet(capsys):
     )
     assert main(["sweep", "--lhs", "10"]) == 2
     assert "--lhs N needs --ranges NAME=LO:HI" in capsys.readouterr().err
+
+
+def test_file_bytes_do_not_depend_on_the_chunk_size(tmp_path, base, gaits, monkeypatch):
+    import exo_pin.sweep.outputs as outputs
+
+    monkeypatch.setattr(outputs, "ROW_GROUP", 5)  # 18 rows: groups of 5, 5, 5, 3
+    files = []
+    for size in (1, 4):
+        out = tmp_path / f"c{size}"
+        run_sweep(grid_space(GRID), base, gaits, out, serial=True, chunk_size=size, progress=False)
+        files.append(out / "sweep.parquet")
+    meta = pq.ParquetFile(files[0]).metadata
+    assert [meta.row_group(i).num_rows for i in range(meta.num_row_groups)] == [5, 5, 5, 3]
+    assert files[0].read_bytes() == files[1].read_bytes()
+    designs = pq.read_table(files[0]).column("design").to_pylist()
+    assert designs == sorted(designs) and len(set(designs)) == 6

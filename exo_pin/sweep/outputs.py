@@ -12,7 +12,15 @@ import numpy as np
 
 from .evaluate import ROW_COLUMNS
 
-__all__ = ["best_designs", "concat_chunks", "design_table", "plot_pareto", "schema", "write_rows"]
+__all__ = [
+    "ROW_GROUP",
+    "best_designs",
+    "concat_chunks",
+    "design_table",
+    "plot_pareto",
+    "schema",
+    "write_rows",
+]
 
 _INT = ("design", "gait_index")
 _STR = ("gait", "reason")
@@ -41,23 +49,41 @@ def write_rows(path: Path, rows: list[dict[str, Any]], names: Sequence[str]) -> 
     os.replace(tmp, path)
 
 
+ROW_GROUP = 65_536
+"""Rows per row group of ``sweep.parquet``, whatever the chunk size (so the file's bytes do not
+depend on how the designs were split into tasks)."""
+
+
 def concat_chunks(paths: Sequence[Path], out: Path, names: Sequence[str]) -> Any:
-    """Concatenate chunk files in order into ``out``; returns the table."""
+    """Stream the chunk files, in order, into ``out`` (memory bounded by one row group); returns
+    the design-level columns the summaries need (see :func:`design_table`)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    table = pa.concat_tables([pq.read_table(p, schema=schema(names)) for p in paths])
+    sch = schema(names)
     tmp = out.with_name(f".{out.name}.tmp")
-    pq.write_table(table, tmp)
+    pending: list[Any] = []
+    rows = 0
+    with pq.ParquetWriter(tmp, sch) as writer:
+        for p in paths:
+            pending.append(pq.read_table(p, schema=sch))
+            rows += pending[-1].num_rows
+            while rows >= ROW_GROUP:
+                table = pa.concat_tables(pending)
+                writer.write_table(table.slice(0, ROW_GROUP), row_group_size=ROW_GROUP)
+                pending, rows = [table.slice(ROW_GROUP)], table.num_rows - ROW_GROUP
+        if rows:
+            writer.write_table(pa.concat_tables(pending), row_group_size=ROW_GROUP)
     os.replace(tmp, out)
-    return table
+    keep = [*names, *ROW_COLUMNS]
+    return pq.read_table(out, columns=[c for c in keep if c not in ("gait", "reason")] + ["reason"])
 
 
 def design_table(table: Any, names: Sequence[str]) -> dict[str, np.ndarray]:
     """One entry per design (its first gait's row holds the design-level columns)."""
     cols = table.to_pydict()
     first = np.asarray(cols["gait_index"]) == 0
-    out = {c: np.asarray(cols[c])[first] for c in (*names, *ROW_COLUMNS)}
+    out = {c: np.asarray(cols[c])[first] for c in (*names, *ROW_COLUMNS) if c in cols}
     design = np.asarray(cols["design"])
     peak = np.asarray(cols["spring_peak_force_N"], dtype=float)
     use = np.asarray(cols["stroke_use"], dtype=float)
