@@ -63,6 +63,8 @@ def test_planar_tree_equals_pinocchio(name, request, rng):
     for i in range(n):
         ref = pin.rnea(model, data, q[i], v[i], a[i])
         worst["rnea"] = max(worst["rnea"], np.max(np.abs(tau[i] - ref)))
+    # The shortcut through the drift accelerations (affine in a and gravity) is the same RNEA.
+    assert np.max(np.abs(tree.rnea(state, v, a, vel=vel, acc_drift=acc0) - tau)) < 1e-12
     # Unit-scale states: lengths ~0.5 m, torques ~100 N·m.
     assert worst["point"] < 1e-14 and worst["jacobian"] < 1e-14
     assert worst["acceleration"] < 1e-12 and worst["rnea"] < 1e-11

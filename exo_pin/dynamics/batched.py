@@ -175,7 +175,7 @@ def _chunk(
     a = np.empty((n, nv))
     a[:, aidx] = a_act
     a[:, pidx] = -((x @ a_act[..., None])[..., 0] + (jinv @ gamma[..., None])[..., 0])
-    rnea = tree.rnea(state, v, a)
+    rnea = tree.rnea(state, v, a, vel=vel, acc_drift=acc0)
     # [S Jᵀ][u; λ] = b  ⇔  J_pᵀ·λ = b_p, u = b_a − J_aᵀ·λ; b = rnea and b = e_spring.
     assert mech.spring_joint is not None
     e_p = (pidx == mech.idx_q(mech.spring_joint)).astype(float)

@@ -165,10 +165,36 @@ class PlanarTree:
         vpx, vpz = vx + w * pz, vz - w * px
         return ax + aw * pz + w * vpz, az - aw * px - w * vpx
 
-    def rnea(self, state: PlanarState, v: F64, a: F64) -> F64:
-        """``τ = M(q)·a + C(q, v)·v + g(q)`` ``(N, nv)``, as ``pin.rnea`` (armature included)."""
-        vel = self.velocities(state, v)
-        acc = self.accelerations(state, vel, v, a, (-self.gravity_xz[0], -self.gravity_xz[1]))
+    def rnea(
+        self,
+        state: PlanarState,
+        v: F64,
+        a: F64,
+        vel: list[tuple[F64, F64, F64]] | None = None,
+        acc_drift: list[tuple[F64, F64, F64]] | None = None,
+    ) -> F64:
+        """``τ = M(q)·a + C(q, v)·v + g(q)`` ``(N, nv)``, as ``pin.rnea`` (armature included).
+
+        ``vel`` and ``acc_drift`` (the accelerations at ``a = 0`` without gravity, from
+        :meth:`accelerations`) may be passed when already computed: the accelerations are
+        affine in ``a`` and the base's, ``A_j = A⁰_j + A_base + Σ_{k ≤ j} S_k·a_k``.
+        """
+        base = (-self.gravity_xz[0], -self.gravity_xz[1])
+        if vel is None:
+            vel = self.velocities(state, v)
+        if acc_drift is None:
+            acc = self.accelerations(state, vel, v, a, base)
+        else:
+            n0 = np.zeros(v.shape[0])
+            lin: list[tuple[F64, F64, F64]] = [(n0 + base[0], n0 + base[1], n0)]
+            acc = [acc_drift[0]]
+            for j in self.joints:
+                ai = a[:, j.idx]
+                sx, sz, sw = state.s[j.id]
+                px, pz, pw = lin[j.parent]
+                lin.append((px + sx * ai, pz + sz * ai, pw + sw * ai))
+                dx, dz, dw = acc_drift[j.id]
+                acc.append((dx + lin[-1][0], dz + lin[-1][1], dw + lin[-1][2]))
         n = v.shape[0]
         forces: list[list[F64]] = [[np.zeros(n)] * 3 for _ in range(len(self.joints) + 1)]
         for j in self.joints:
