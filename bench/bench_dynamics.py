@@ -22,15 +22,10 @@ import pinocchio as pin
 
 from exo_pin.design.fixed_geometry import design_problem, optimise_spring, rms_closed_form
 from exo_pin.design.pin_position import optimise_spring_and_pin
-from exo_pin.dynamics.inverse import (
-    close_trajectory,
-    inverse_dynamics,
-    leg_torques,
-    passive_forces,
-)
+from exo_pin.dynamics.inverse import close_trajectory, inverse_dynamics, passive_forces
+from exo_pin.dynamics.leg_torques import leg_torques
 from exo_pin.dynamics.spring import SpringLaw
-from exo_pin.mechanism.leg import load_leg
-from exo_pin.mechanism.model import Mechanism
+from exo_pin.mechanism.leg import Leg, load_leg
 from exo_pin.study.torques import GaitInput, load_gait_input, run_torque_study, sample_cycle
 from exo_pin.symbolic.mirror import (
     CompilationFallbackWarning,
@@ -43,7 +38,7 @@ from .bench_kinematics import median_time
 Row = tuple[str, float, str]
 
 
-def route_against_rnea_loop(leg: Mechanism, gait: GaitInput, spring: SpringLaw) -> list[Row]:
+def route_against_rnea_loop(leg: Leg, gait: GaitInput, spring: SpringLaw) -> list[Row]:
     """The whole torque route (``leg_torques``: closure, motion, ID with and without the spring)
     against a Python loop of ``pin.rnea`` over the same closed states, timed in alternation."""
     n = 1000

@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 
 from exo_pin.dynamics.batched import batched_available, close_and_solve
-from exo_pin.dynamics.inverse import leg_torques
+from exo_pin.dynamics.leg_torques import leg_torques
 from exo_pin.dynamics.planar_tree import NotPlanarError, planar_tree
 from exo_pin.dynamics.spring import SpringLaw
 from exo_pin.errors import ClosureError, ExoPinError, StrokeError

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from ..errors import ClosureError, ExoPinError
 from ..mechanism.closure import _check_limits, _describe
 from ..mechanism.kinematics import closed_form
-from ..mechanism.leg import leg_q_from_study
+from ..mechanism.leg import Leg
 from ..mechanism.model import Mechanism
 from .planar_tree import NotPlanarError, PlanarState, PlanarTree, planar_tree
 
@@ -52,7 +52,7 @@ def _tree(mech: Mechanism) -> PlanarTree | None:
 
 def batched_available(mech: Mechanism) -> bool:
     """Whether the batched route applies: a leg (closed-form seed) moving in the x–z plane."""
-    return mech.params is not None and mech.spring_joint is not None and _tree(mech) is not None
+    return isinstance(mech, Leg) and mech.spring_joint is not None and _tree(mech) is not None
 
 
 @dataclass(frozen=True)
@@ -117,9 +117,8 @@ def _where(time_s: float, source: str) -> str:
     return f"at t = {time_s:.4f} s of {source or 'the trajectory'}"
 
 
-def _seed(mech: Mechanism, theta: F64, time_s: F64, source: str) -> F64:
+def _seed(mech: Leg, theta: F64, time_s: F64, source: str) -> F64:
     """``q`` from the closed form; raises at the first sample where the knee loop cannot close."""
-    assert mech.params is not None
     pose = closed_form(theta, mech.params, check=False)
     bad = np.flatnonzero(~pose.closes)
     if bad.size:
@@ -130,8 +129,8 @@ def _seed(mech: Mechanism, theta: F64, time_s: F64, source: str) -> F64:
             raise ClosureError(
                 _describe(mech, theta[i]), exc.condition, _where(time_s[i], source)
             ) from None
-    return leg_q_from_study(
-        theta, pose.alpha_rad, pose.beta_rad, pose.beta1_rad, pose.spring_length_m, mech
+    return mech.q_from_study(
+        theta, pose.alpha_rad, pose.beta_rad, pose.beta1_rad, pose.spring_length_m
     )
 
 
@@ -206,7 +205,7 @@ def close_and_solve(
         ExoPinError: the mechanism is not one the batched route handles, or is singular.
     """
     tree = _tree(mech)
-    if tree is None or not batched_available(mech):
+    if tree is None or not isinstance(mech, Leg) or not batched_available(mech):
         raise ExoPinError("the batched route needs the leg (a planar mechanism with a spring)")
     q_all = _seed(mech, q_act, time_s, source)
     n = q_all.shape[0]

@@ -19,7 +19,7 @@ import numpy as np
 from ..design.fixed_geometry import DesignBounds, DesignProblem, rms_closed_form
 from ..dynamics.batched import close_and_solve
 from ..errors import ClosureError, ExoPinError
-from ..mechanism.leg import load_leg, study_from_leg_q
+from ..mechanism.leg import load_leg
 from ..mechanism.params import LegParams
 from .gaits import SweepGait
 
@@ -91,8 +91,8 @@ def evaluate_design(
         raise
     except ExoPinError as exc:
         return _rows(design, values, gaits, f"singular: {exc}")
-    length = study_from_leg_q(batch.q, mech)["spring_length_m"]
-    x = float(mech.spring_reference_length_m or 0.0) - length
+    length = mech.study_from_q(batch.q)["spring_length_m"]
+    x = mech.reference_length_m - length
     u0, lever = batch.sol_rnea[:, :4], batch.sol_spring[:, :4]
     bounds = DesignBounds.from_params(params)
     problem = DesignProblem(
