@@ -21,11 +21,12 @@ from ..dynamics.batched import close_and_solve
 from ..errors import ClosureError, ExoPinError
 from ..mechanism.leg import load_leg
 from ..mechanism.params import LegParams
+from ..vocabulary import HUMAN_JOINTS
 from .gaits import SweepGait
 
 __all__ = ["JOINTS", "ROW_COLUMNS", "evaluate_chunk", "evaluate_design"]
 
-JOINTS = ("waist", "hip", "knee", "ankle")
+JOINTS = HUMAN_JOINTS
 ROW_COLUMNS = (
     "design",
     "gait_index",
