@@ -18,8 +18,9 @@ __all__ = [
     "concat_chunks",
     "design_table",
     "plot_pareto",
+    "rows_table",
     "schema",
-    "write_rows",
+    "write_table",
 ]
 
 _INT = ("design", "gait_index")
@@ -38,12 +39,17 @@ def schema(names: Sequence[str]) -> Any:
     return pa.schema(fields)
 
 
-def write_rows(path: Path, rows: list[dict[str, Any]], names: Sequence[str]) -> None:
-    """Write rows as parquet, atomically (a reader sees all of the file or none of it)."""
+def rows_table(rows: list[dict[str, Any]], names: Sequence[str]) -> Any:
+    """The rows as a pyarrow table of :func:`schema` (built where the rows were computed)."""
     import pyarrow as pa
+
+    return pa.Table.from_pylist(rows, schema=schema(names))
+
+
+def write_table(path: Path, table: Any) -> None:
+    """Write a table as parquet, atomically (a reader sees all of the file or none of it)."""
     import pyarrow.parquet as pq
 
-    table = pa.Table.from_pylist(rows, schema=schema(names))
     tmp = path.with_name(f".{path.name}.tmp")
     pq.write_table(table, tmp)
     os.replace(tmp, path)

@@ -29,10 +29,10 @@ from ..errors import ExoPinError
 from ..mechanism.params import LegParams
 from .evaluate import evaluate_chunk, evaluate_design
 from .gaits import SweepGait
-from .outputs import best_designs, concat_chunks, plot_pareto, write_rows
+from .outputs import best_designs, concat_chunks, plot_pareto, rows_table, write_table
 from .space import DesignSpace
 
-__all__ = ["SweepResult", "run_sweep"]
+__all__ = ["SweepResult", "chunk_table", "run_sweep"]
 
 TARGET_CHUNK_S = 1.0
 """The time one chunk should take on one worker [s]."""
@@ -165,7 +165,7 @@ def run_sweep(
         _progress(done, n_chunks, t0, stream)
     if serial:
         for c in todo:
-            write_rows(paths[c], evaluate_chunk(designs(c), base, gaits), space.names)
+            write_table(paths[c], chunk_table(designs(c), base, gaits, space.names))
             done += 1
             if progress:
                 _progress(done, n_chunks, t0, stream)
@@ -195,6 +195,16 @@ def run_sweep(
     best = best_designs(table, space.names, baseline, out / "best.json")
     plot_pareto(table, space.names, out / "pareto.png")
     return SweepResult(out, len(space), len(gaits), n_chunks, size, len(todo), compute_s, best)
+
+
+def chunk_table(
+    designs: Sequence[tuple[int, dict[str, float]]],
+    base: LegParams,
+    gaits: Sequence[SweepGait],
+    names: Sequence[str],
+) -> Any:
+    """A chunk's rows as a pyarrow table (the task a worker runs)."""
+    return rows_table(evaluate_chunk(designs, base, gaits), names)
 
 
 def _warm_up() -> None:
@@ -235,12 +245,12 @@ def _run_dask(
         t0 = time.perf_counter()
         shared = client.scatter({"gaits": list(gaits), "base": base}, broadcast=True)
         futures = {
-            client.submit(evaluate_chunk, designs(c), shared["base"], shared["gaits"],
+            client.submit(chunk_table, designs(c), shared["base"], shared["gaits"], names,
                           pure=False, key=f"exo-pin-chunk-{c}-{id(paths)}"): c
             for c in todo
         }  # fmt: skip
         for fut in as_completed(futures):
-            write_rows(paths[futures[fut]], fut.result(), names)
+            write_table(paths[futures[fut]], fut.result())
             written += 1
             tick(written)
         elapsed = time.perf_counter() - t0
