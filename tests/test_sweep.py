@@ -271,3 +271,32 @@ def test_file_bytes_do_not_depend_on_the_chunk_size(tmp_path, base, gaits, monke
     assert files[0].read_bytes() == files[1].read_bytes()
     designs = pq.read_table(files[0]).column("design").to_pylist()
     assert designs == sorted(designs) and len(set(designs)) == 6
+
+
+def test_ctrl_c_leaves_the_finished_chunks_and_resume_completes(tmp_path):
+    import signal
+
+    grid = "a5_mm=20:140:40,l6_mm=130:180:15"  # 600 designs, one per chunk: several seconds
+    args = ["sweep", "--grid", grid, "--samples", "20", "--serial", "--chunk-size", "1"]
+    out = tmp_path / "interrupted"
+    code = "import sys; from exo_pin.cli import main; sys.exit(main(sys.argv[1:]))"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, *args, "--no-progress", "--out", str(out)],
+        env=dict(os.environ, PYTHONPATH=str(ROOT)), stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    deadline = time.monotonic() + 120
+    while len(list((out / "chunks").glob("chunk-*.parquet"))) < 5:
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    done = len(list((out / "chunks").glob("chunk-*.parquet")))
+    assert 5 <= done < 600 and "finished chunk(s) are in" in err
+    assert not (out / "sweep.parquet").exists()
+    assert main([*args, "--no-progress", "--resume", "--out", str(out)]) == 0
+    assert main([*args, "--no-progress", "--out", str(tmp_path / "whole")]) == 0
+    assert (out / "sweep.parquet").read_bytes() == (
+        tmp_path / "whole" / "sweep.parquet"
+    ).read_bytes()

@@ -48,6 +48,7 @@ def add(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import os
+    import sys
     import time
 
     from ..errors import ExoPinError
@@ -81,11 +82,18 @@ def run(args: argparse.Namespace) -> int:
     )  # fmt: skip
     print(f"sweep: {len(space)} designs ({space.spec}) × {len(gaits)} gaits, {where}", flush=True)
     t0 = time.perf_counter()
-    res = run_sweep(
-        space, base, gaits, args.out, scheduler=args.scheduler, workers=workers,
-        serial=args.serial, resume=args.resume, chunk_size=args.chunk_size,
-        progress=not args.no_progress,
-    )  # fmt: skip
+    try:
+        res = run_sweep(
+            space, base, gaits, args.out, scheduler=args.scheduler, workers=workers,
+            serial=args.serial, resume=args.resume, chunk_size=args.chunk_size,
+            progress=not args.no_progress,
+        )  # fmt: skip
+    except KeyboardInterrupt:
+        chunks = os.path.join(args.out, "chunks")
+        n = len([f for f in os.listdir(chunks) if f.endswith(".parquet")])
+        print(f"\ninterrupted: {n} finished chunk(s) are in {chunks}; run the same command "
+              "with --resume to compute the rest", file=sys.stderr)  # fmt: skip
+        return 130
     print(
         f"{res.n_chunks} chunks of {res.chunk_size} designs, {res.computed_chunks} computed now "
         f"in {res.compute_s:.1f} s ({res.designs_per_s:.1f} designs/s)"
