@@ -34,6 +34,8 @@ from .planar_tree import NotPlanarError, PlanarState, PlanarTree, planar_tree
 __all__ = ["CHUNK", "BatchedSystem", "batched_available", "close_and_solve"]
 
 F64 = NDArray[np.float64]
+Anchor = tuple[int, tuple[F64, F64]]
+"""A loop anchor: its body's joint id and its world point ``(x, z)``."""
 CHUNK = 1024
 """Samples per vectorised pass."""
 
@@ -86,13 +88,13 @@ def _anchors(mech: Mechanism) -> list[tuple[tuple[int, tuple[float, float]], ...
 
 def _residual_and_jacobian(
     tree: PlanarTree, mech: Mechanism, state: PlanarState
-) -> tuple[F64, F64, list[tuple[tuple[int, tuple[F64, F64]], ...]]]:
+) -> tuple[F64, F64, list[tuple[Anchor, Anchor]]]:
     """Loop residual ``(N, m)``, Jacobian ``(N, m, nv)`` and the anchors' world points."""
     anchors = _anchors(mech)
     n = state.cos[0].shape[0]
     r = np.empty((n, 2 * len(anchors)))
     jac = np.empty((n, 2 * len(anchors), tree.nv))
-    points = []
+    points: list[tuple[Anchor, Anchor]] = []
     for k, ((ja, la), (jb, lb)) in enumerate(anchors):
         pa, pb = state.point(ja, la), state.point(jb, lb)
         r[:, 2 * k], r[:, 2 * k + 1] = pa[0] - pb[0], pa[1] - pb[1]
@@ -105,7 +107,7 @@ def _residual_and_jacobian(
 
 def _inv(jp: F64) -> F64:
     try:
-        return np.linalg.inv(jp)
+        return np.asarray(np.linalg.inv(jp), dtype=np.float64)
     except np.linalg.LinAlgError:
         raise ExoPinError(
             "the closed-chain inverse dynamics is singular (the loop Jacobian and the actuated "

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import GaitFileError
-from ..gait import fit_gait, load_default_gait, load_gait
+from ..gait import GaitCycle, GaitTrial, fit_gait, load_default_gait, load_gait
 
 __all__ = [
     "GAIT_SUFFIXES",
@@ -51,7 +51,7 @@ class SweepGait:
     period_s: float
 
 
-def _sampled(name: str, trial, cycle, n_samples: int) -> SweepGait:  # type: ignore[no-untyped-def]
+def _sampled(name: str, trial: GaitTrial, cycle: GaitCycle, n_samples: int) -> SweepGait:
     fit = fit_gait(trial, cycle)
     t = np.arange(n_samples) * fit.period_s / n_samples
     th, dth, ddth = fit.evaluate(t)
