@@ -225,6 +225,7 @@ def _run_dask(
 ) -> float:
     """Submit the chunks, write each as it finishes; returns the computing time [s] (from the
     scatter of the gaits to the last chunk written, without starting the cluster)."""
+    import dask
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -232,10 +233,15 @@ def _run_dask(
         if scheduler:
             client = Client(scheduler, timeout="20s")
         else:
-            cluster = LocalCluster(
-                n_workers=workers or 1, threads_per_worker=1, processes=True,
-                host="127.0.0.1", dashboard_address=None, silence_logs=logging.CRITICAL,
-            )  # fmt: skip
+            # Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536 by default, which makes the many
+            # small NumPy temporaries of the batched route ~15 % slower: keep glibc's default.
+            with dask.config.set(
+                {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+            ):
+                cluster = LocalCluster(
+                    n_workers=workers or 1, threads_per_worker=1, processes=True,
+                    host="127.0.0.1", dashboard_address=None, silence_logs=logging.CRITICAL,
+                )  # fmt: skip
             client = Client(cluster)
     except (OSError, TimeoutError) as exc:
         raise ExoPinError(f"cannot reach the Dask scheduler {scheduler!r}: {exc}") from None
