@@ -218,10 +218,10 @@ class NotPlanarError(ExoPinError):
 
 
 class SweepSpecError(ExoPinError, ValueError):
-    """A ``--grid``/``--ranges``/``--lhs`` specification cannot be read.
+    """A design-space specification (a grid, ranges, a hypercube size) cannot be read.
 
     Args:
-        option: the command-line option (e.g. ``--grid``).
+        option: what was being read (``grid``, ``ranges``, ``Latin hypercube``).
         element: the comma-separated element at fault.
         problem: what is wrong and what was expected.
     """

@@ -66,7 +66,7 @@ def test_latin_hypercube_has_one_design_per_stratum():
 @pytest.mark.parametrize(
     ("spec", "message"),
     [
-        ("a5=20:150:3", r"--grid: 'a5=20:150:3': unknown parameter 'a5'; known: \["),
+        ("a5=20:150:3", r"grid: 'a5=20:150:3': unknown parameter 'a5'; known: \["),
         ("k_N_per_mm=1:5:3", "k_N_per_mm is solved for each geometry, it cannot be swept"),
         ("a5_mm=20:150", "expected NAME=LO:HI:N, got 2 fields"),
         ("a5_mm=20:150:2.5", "N must be an integer >= 1, not 2.5"),
@@ -158,7 +158,7 @@ def test_resume_computes_only_what_is_missing(tmp_path, base, gaits):
     )
     assert res.computed_chunks == 1 and res.chunk_size == 2  # the manifest's size wins
     assert (out / "sweep.parquet").read_bytes() == reference
-    with pytest.raises(ExoPinError, match="--resume needs the same designs"):
+    with pytest.raises(ExoPinError, match="resuming needs the same designs"):
         run_sweep(grid_space("a5_mm=20:140:2"), base, gaits, out, serial=True, resume=True)
 
 

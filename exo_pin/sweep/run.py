@@ -107,8 +107,8 @@ def _prepare(
         doc = json.loads(manifest.read_text())
         if doc.get("fingerprint") != fingerprint or doc.get("n_designs") != n_designs:
             raise ExoPinError(
-                f"{manifest}: --resume needs the same designs, parameter file and gaits as the "
-                "interrupted run (its fingerprint differs); run without --resume to start over"
+                f"{manifest}: resuming needs the same designs, parameter file and gaits as the "
+                "interrupted run (its fingerprint differs); start over instead of resuming"
             )
         return int(doc["chunk_size"])
     if folder.exists():
@@ -143,7 +143,7 @@ def run_sweep(
     if len(space) == 0 or not gaits:
         raise ExoPinError("a sweep needs at least one design and one gait")
     if chunk_size is not None and chunk_size < 1:
-        raise ExoPinError(f"--chunk-size must be >= 1, however it is {chunk_size}")
+        raise ExoPinError(f"the chunk size must be >= 1 design, however it is {chunk_size}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
 

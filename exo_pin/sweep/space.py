@@ -98,7 +98,7 @@ def grid_space(spec: str) -> DesignSpace:
     """The full grid of ``NAME=LO:HI:N,...`` (the last name varies fastest)."""
     axes = []
     names = []
-    for name, (lo, hi, n) in _elements("--grid", spec, 3):
+    for name, (lo, hi, n) in _elements("grid", spec, 3):
         names.append(name)
         axes.append(np.linspace(lo, hi, int(n)) if n > 1 else np.array([lo]))
     values = np.array(list(itertools.product(*axes)), dtype=float).reshape(-1, len(names))
@@ -112,10 +112,10 @@ def lhs_space(n: int, spec: str, seed: int = 0) -> DesignSpace:
         SweepSpecError: ``n`` < 1 or a bad range.
     """
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-        raise SweepSpecError("--lhs", str(n), "expected a number of designs >= 1")
+        raise SweepSpecError("Latin hypercube", str(n), "expected a number of designs >= 1")
     from scipy.stats import qmc
 
-    elements = _elements("--ranges", spec, 2)
+    elements = _elements("ranges", spec, 2)
     lo = np.array([e[1][0] for e in elements])
     hi = np.array([e[1][1] for e in elements])
     unit = qmc.LatinHypercube(d=len(elements), seed=np.random.default_rng(seed)).random(int(n))
