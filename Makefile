@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup test lint format bench torques links workspace gait optimise view urdf id wearer clean
+.PHONY: setup test lint format bench torques links workspace gait optimise sweep view urdf id wearer clean
 
 setup: $(STAMP)
 
@@ -46,6 +46,9 @@ gait: setup
 
 optimise: setup
 	$(VENV)/bin/exo-pin optimise --out results
+
+sweep: setup
+	$(VENV)/bin/exo-pin sweep --grid a5_mm=20:150:14,l6_mm=120:180:4 --gaits default-variants --out results/sweep
 
 view: setup
 	$(VENV)/bin/exo-pin view

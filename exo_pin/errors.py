@@ -307,3 +307,28 @@ class WearerError(ExoPinError):
     ) -> None:
         self.problem = problem
         super().__init__(problem, hint=hint, options=options)
+
+
+class NotPlanarError(ExoPinError):
+    """The model does not move in the world x–z plane (the batched route does not apply)."""
+
+    hint = "the per-sample route (leg_torques(..., batched=False)) handles any mechanism"
+
+
+class SweepSpecError(ExoPinError, ValueError):
+    """A design-space specification (a grid, ranges, a hypercube size) cannot be read.
+
+    Args:
+        option: what was being read (``grid``, ``ranges``, ``Latin hypercube``).
+        element: the comma-separated element at fault.
+        problem: what is wrong and what was expected.
+    """
+
+    hint = (
+        "give NAME=LO:HI:N for a grid or NAME=LO:HI for a Latin hypercube, with names of the "
+        "parameter file (not k_N_per_mm or F0_N, which are solved)"
+    )
+
+    def __init__(self, option: str, element: str, problem: str) -> None:
+        self.option, self.element, self.problem = option, element, problem
+        super().__init__(f"{option}: {element!r}: {problem}")

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..mechanism.leg import Leg
+from .batched import batched_available, close_and_solve
 from .inverse import ClosedMotion, Trajectory, close_trajectory, constraint_system, solve_system
 from .spring import SpringLaw
 
@@ -73,7 +74,12 @@ class TorqueResult:
 
 
 def leg_torques(
-    mech: Leg, traj: Trajectory, spring: SpringLaw, *, check_limits: bool = True
+    mech: Leg,
+    traj: Trajectory,
+    spring: SpringLaw,
+    *,
+    check_limits: bool = True,
+    batched: bool = True,
 ) -> TorqueResult:
     """The human-joint torques of the leg over a trajectory, with and without the spring.
 
@@ -83,18 +89,34 @@ def leg_torques(
             the human joints are the study's angles).
         spring: the CS spring law.
         check_limits: stop when the CS leaves its stroke.
+        batched: the batched route (:mod:`exo_pin.dynamics.batched`: the whole trajectory at
+            once); with ``False`` every sample goes through Pinocchio one call at a time (the
+            reference it is tested against).
 
     Raises:
         ClosureError: the gait leaves the workspace (names the time and the angles).
     """
     slide = mech.names.cs_slide
-    motion = close_trajectory(mech, traj, check_limits=check_limits)
     # One system for both: [S Jᵀ][u0; λ0] = rnea and [S Jᵀ][c; μ] = e_spring, then
     # with the spring (u; λ) = (u0; λ0) − F·(c; μ), exactly (the system is linear).
-    lhs, rnea = constraint_system(mech, motion.q, motion.v, motion.a)
-    e_spring = np.zeros_like(rnea)
-    e_spring[:, mech.idx_q(slide)] = 1.0
-    sol = solve_system(lhs, np.stack([rnea, e_spring], axis=-1))
+    if batched and batched_available(mech):
+        batch = close_and_solve(
+            mech,
+            traj.time_s,
+            traj.q_act,
+            traj.v_act,
+            traj.a_act,
+            source=traj.source,
+            check_limits=check_limits,
+        )
+        motion = ClosedMotion(batch.q, batch.v, batch.a)
+        sol = np.stack([batch.sol_rnea, batch.sol_spring], axis=-1)
+    else:
+        motion = close_trajectory(mech, traj, check_limits=check_limits)
+        lhs, rnea = constraint_system(mech, motion.q, motion.v, motion.a)
+        e_spring = np.zeros_like(rnea)
+        e_spring[:, mech.idx_q(slide)] = 1.0
+        sol = solve_system(lhs, np.stack([rnea, e_spring], axis=-1))
     n_act = len(mech.actuated)
     force = spring.force(motion.q[:, mech.idx_q(slide)])
     with_spring = sol[..., 0] - force[:, None] * sol[..., 1]
