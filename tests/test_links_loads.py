@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from exo_pin.dynamics.inverse import Trajectory, leg_torques
+from exo_pin.dynamics.inverse import Trajectory
+from exo_pin.dynamics.leg_torques import leg_torques
 from exo_pin.dynamics.spring import SpringLaw
 from exo_pin.errors import ExoPinError
 from exo_pin.links.loads import LINK_NAMES, link_loads

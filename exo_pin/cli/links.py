@@ -79,11 +79,10 @@ def run(args: argparse.Namespace) -> int:
     mech = load_leg(args.params)
     section = load_section(args.params)
     params = mech.params
-    assert params is not None
     k = params.k_N_per_mm if args.stiffness is None else args.stiffness
     f0 = params.F0_N if args.preload is None else args.preload
     spring = SpringLaw.from_user(
-        k, f0, float(mech.spring_reference_length_m), compression_only=args.compression_only
+        k, f0, mech.reference_length_m, compression_only=args.compression_only
     )
     n = DEFAULT_SAMPLES if args.samples is None else args.samples
     print(f"[2/4] torques at {n} samples, then the loads along the links", flush=True)
@@ -101,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
             vals = [f"{v:.15g}" for v in row]
             fh.write(",".join([vals[0], name, *vals[1:]]) + "\n")
     summary = dict(study.summary)
-    summary["gait"] = {"source": gait.source, "side": gait.trial.side}
+    summary["gait"] = {"source": gait.source, "side": args.side}
     summary["spring"] = {
         "k_N_per_mm": spring.k_N_per_mm,
         "F0_N": spring.F0_N,

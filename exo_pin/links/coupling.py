@@ -21,10 +21,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ..dynamics.inverse import TorqueResult
+from ..dynamics.leg_torques import TorqueResult
 from ..errors import ExoPinError
 from ..mechanism.closure import loop_jacobian
-from ..mechanism.model import Mechanism
+from ..mechanism.leg import Leg
 from .flexible import ModalBeam, ModalResponse, modal_forcing, periodic_response
 from .loads import LinkLoads
 from .sections import TubeSection
@@ -58,7 +58,7 @@ class ChainSystem:
     n_act: int
 
 
-def chain_system(mech: Mechanism, result: TorqueResult) -> ChainSystem:
+def chain_system(mech: Leg, result: TorqueResult) -> ChainSystem:
     """The closed-chain system matrices along a torque study's motion."""
     model, data = mech.model, mech.new_data()
     q_all = result.motion.q
@@ -142,7 +142,7 @@ class FlexibleResult:
 
 
 def flexible_torques(
-    mech: Mechanism,
+    mech: Leg,
     result: TorqueResult,
     loads: dict[str, LinkLoads],
     section: TubeSection,

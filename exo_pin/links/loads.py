@@ -29,9 +29,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ..dynamics.inverse import TorqueResult
+from ..dynamics.leg_torques import TorqueResult
 from ..errors import ExoPinError
-from ..mechanism.model import Mechanism
+from ..mechanism.leg import Leg
 
 __all__ = ["LINK_ENDS", "LINK_NAMES", "LinkLoads", "link_loads", "rot90"]
 
@@ -186,7 +186,7 @@ def _point_acc(data: pin.Data, j: int, r: NDArray[np.float64]) -> NDArray[np.flo
     return data.oMi[j].rotation @ ap
 
 
-def link_loads(mech: Mechanism, result: TorqueResult) -> dict[str, LinkLoads]:
+def link_loads(mech: Leg, result: TorqueResult) -> dict[str, LinkLoads]:
     """The loads on ``l4``, ``l5``, the CS cylinder and rod at every sample of a torque study.
 
     Raises:
