@@ -208,7 +208,8 @@ def run_links_study(
     """
     if n_stations < DEFAULT_STATIONS:
         raise ParameterError(
-            f"--stations must be at least {DEFAULT_STATIONS}, got {n_stations}",
+            f"the number of stations along a link must be at least {DEFAULT_STATIONS}, "
+            f"got {n_stations}",
             hint=f"ask for {DEFAULT_STATIONS} stations or more",
         )
     loads = link_loads(torques.mech, torques.result)
