@@ -82,8 +82,7 @@ def test_without_events_or_grf_the_cycle_is_refused() -> None:
         load_gait(SUBJECT01, "r", find_grf=False)
     assert str(info.value) == (
         f"{SUBJECT01}: gait cycle: the time column is in seconds and neither heel strikes nor "
-        "a ground-reaction file were given: pass heel_strikes=(t0, t1) or grf=FILE (exo-pin "
-        "gait: --heel-strikes T0 T1 or --grf FILE)"
+        "a ground-reaction file were given: pass --heel-strikes T0 T1 or --grf FILE"
     )
 
 

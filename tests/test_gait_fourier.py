@@ -132,7 +132,20 @@ def test_default_gcd_fit_is_physical() -> None:
     assert np.max(np.abs(np.degrees(theta[:, 0]))) < 3.0  # the waist only oscillates
 
 
-def test_fewer_samples_than_parameters() -> None:
+def test_a_cycle_below_the_sample_floor_is_refused() -> None:
+    path = FIXTURES / "bad_few_samples.mot"
+    with pytest.raises(GaitFileError) as info:
+        load_gait(path)
+    assert str(info.value) == (
+        "bad_few_samples.mot: the cycle 0.0000–1.1000 s holds 5 sample(s); at least 20 are "
+        "needed to fit and check one gait cycle (resample the file finer)"
+    )
+
+
+def test_fewer_samples_than_parameters(monkeypatch: pytest.MonkeyPatch) -> None:
+    from exo_pin.gait import plausibility
+
+    monkeypatch.setattr(plausibility, "MIN_CYCLE_SAMPLES", 2)  # reach fit_gait's own guard
     path = FIXTURES / "bad_few_samples.mot"
     trial, cycle = load_gait(path)
     with pytest.raises(GaitFileError) as info:

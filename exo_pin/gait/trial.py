@@ -292,12 +292,23 @@ def load_gait(
                     path,
                     "gait cycle",
                     "the time column is in seconds and neither heel strikes nor a ground-"
-                    "reaction file were given: pass heel_strikes=(t0, t1) or grf=FILE "
-                    "(exo-pin gait: --heel-strikes T0 T1 or --grf FILE)",
+                    "reaction file were given: pass --heel-strikes T0 T1 or --grf FILE",
                 )
             cycle = cycle_from_grf(grf, measured.side, span, measured.source, grf_threshold_n)
     measured = _with_notes(measured, notes)
-    return map_to_model(measured, np.asarray(time_s, dtype=float), cycle), cycle
+    from .plausibility import check_sample_count, check_stride
+
+    if measured.time_is_cycle:
+        how = "--stride-time" if stride_time_s is not None else why
+        check_stride(cycle.period_s, measured.source, how, None)
+    else:
+        step = float(np.median(np.diff(measured.time))) if measured.time.size > 1 else None
+        check_stride(cycle.period_s, measured.source, f"cycle {cycle.method}", step)
+    trial = map_to_model(measured, np.asarray(time_s, dtype=float), cycle)
+    tol = 1e-9 * max(1.0, abs(cycle.end_s))
+    inside = (trial.time_s >= cycle.start_s - tol) & (trial.time_s <= cycle.end_s + tol)
+    check_sample_count(int(np.count_nonzero(inside)), measured.source, cycle)
+    return trial, cycle
 
 
 def _with_notes(measured: MeasuredGait, notes: Sequence[str]) -> MeasuredGait:
