@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from .errors import ExoPinError
 
@@ -145,19 +144,14 @@ def checks_record(checks: Iterable[Check]) -> dict[str, Any]:
     return {"all_passed": all(c["passed"] for c in items), "checks": items}
 
 
-def loop_residual_check(mech: Any, q: NDArray[np.float64]) -> Check:
-    """The largest ``‖loop residual‖∞`` over the configurations ``q`` (N, nq) [m]."""
-    from .closure import loop_residual
-
-    data = mech.new_data()
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    worst = max(float(np.max(np.abs(loop_residual(mech, qi, data)))) for qi in q)
+def loop_residual_check(worst_m: float, n_configurations: int) -> Check:
+    """The largest ``‖loop residual‖∞`` over a motion's configurations [m]."""
     return at_most(
         "loop residual",
-        worst,
+        worst_m,
         LOOP_RESIDUAL_LIMIT_M,
         "m",
-        detail=f"worst of {q.shape[0]} configurations",
+        detail=f"worst of {n_configurations} configurations",
         hint="the loops did not close: report this with the inputs",
     )
 
@@ -165,13 +159,13 @@ def loop_residual_check(mech: Any, q: NDArray[np.float64]) -> Check:
 def spring_energy_check(stored_J: float, returned_J: float, n_samples: int) -> Check:
     """Stored against returned spring energy over one cycle, as a relative mismatch."""
     scale = max(abs(stored_J), abs(returned_J))
-    mismatch = abs(stored_J - returned_J)
-    rel = 0.0 if mismatch <= SPRING_ENERGY_ABS_J or scale == 0 else mismatch / scale
     return at_most(
         "spring energy stored vs returned",
-        rel,
-        SPRING_ENERGY_REL_LIMIT,
-        detail=f"stored {stored_J:.4g} J, returned {returned_J:.4g} J over {n_samples} samples",
+        abs(stored_J - returned_J),
+        max(SPRING_ENERGY_REL_LIMIT * scale, SPRING_ENERGY_ABS_J),
+        "J",
+        detail=f"stored {stored_J:.4g} J, returned {returned_J:.4g} J over {n_samples} samples; "
+        f"limit {SPRING_ENERGY_REL_LIMIT:.0%} of the larger, at least {SPRING_ENERGY_ABS_J:g} J",
         hint="too few samples for this gait: raise --samples",
     )
 

@@ -42,7 +42,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``exo-pin`` console script."""
+    from ._guard import run_guarded
+
     args = build_parser().parse_args(argv)
+    return run_guarded(args.command, lambda: _run(args))
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.func(args) or 0)
     except ExoPinError as exc:
@@ -54,4 +60,4 @@ def main(argv: Sequence[str] | None = None) -> int:
         hint = HINTS.get(type(exc).__name__)
         if hint and args.command in ("torques", "optimise", "view"):
             print(f"  hint: {hint}", file=sys.stderr)
-        return 2
+        return int(getattr(exc, "exit_code", 2))

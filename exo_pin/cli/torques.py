@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ._args import number_arg
+from ._outputs import add_output_options
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -38,94 +39,120 @@ def add(sub: argparse._SubParsersAction) -> None:
         help="compute even where the CS leaves its stroke [l7, l6 + l7] (reported)",
     )
     p.add_argument("--out", default="results", help="output folder (default results/)")
+    add_output_options(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    import io
     import json
     import time
-    from pathlib import Path
 
     import numpy as np
 
     from ..dynamics.spring import SpringLaw
     from ..gait.plot import plot_fit
+    from ..mechanism.closure import worst_loop_residual
     from ..mechanism.kinematics import closed_form
     from ..mechanism.leg import load_leg
     from ..report import plots
+    from ..report.output_folder import OutputFolder
+    from ..selfcheck import checks_record, loop_residual_check, spring_energy_check
+    from ..selfcheck import spring_force_check
     from ..study.torques import (
         CSV_COLUMNS,
         DEFAULT_SAMPLES,
+        MIN_SAMPLES,
         csv_table,
         format_summary,
         load_gait_input,
         run_torque_study,
     )
+    from ._outputs import enforce_checks, gait_checks, in_range
 
     t0 = time.perf_counter()
-    out = Path(args.out)
-    print(
-        f"[1/4] reading and fitting the gait: {args.gait or 'default (gaitutils normal.gcd)'}",
-        flush=True,
-    )
-    gait = load_gait_input(args.gait, side=args.side)
-    mech = load_leg(args.params)
-    params = mech.params
-    assert params is not None
-    k = params.k_N_per_mm if args.stiffness is None else args.stiffness
-    f0 = params.F0_N if args.preload is None else args.preload
-    spring = SpringLaw.from_user(
-        k, f0, float(mech.spring_reference_length_m), compression_only=args.compression_only
-    )
+    in_range(args.stiffness, "--stiffness", 0.0, 200.0, "N/mm", "a leg exoskeleton's CS spring")
+    in_range(args.preload, "--preload", -5000.0, 5000.0, "N")
     n = DEFAULT_SAMPLES if args.samples is None else args.samples
-    print(f"[2/4] closing the loops and solving the torques at {n} samples", flush=True)
-    study = run_torque_study(
-        gait, spring, n_samples=n, mech=mech, check_stroke=not args.no_stroke_check
-    )
-    out.mkdir(parents=True, exist_ok=True)
-    print("[3/4] writing the table and the summary", flush=True)
-    csv_path = out / "torques.csv"
-    np.savetxt(
-        csv_path,
-        csv_table(study.result),
-        delimiter=",",
-        header=",".join(CSV_COLUMNS),
-        comments="",
-        fmt="%.15g",
-    )
-    summary = dict(study.summary)
-    summary["gait"] = {
-        "source": gait.source,
-        "side": gait.trial.side,
-        "cycle": gait.cycle.describe(),
-        "assumptions": list(gait.trial.assumptions),
-        "fourier_orders": list(gait.fit.orders),
-        "fourier_rmse_deg": [float(v) for v in gait.fit.rmse_deg],
-    }
-    summary["parameters"] = {
-        "params_file": str(mech.loops_path or ""),
-        **{k_: getattr(params, k_) for k_ in params.names()},
-    }
-    summary["conventions"] = (
-        "study frame: x forward, y down; torques positive in the direction "
-        "of positive joint angle; pin forces: rear chain on front chain"
-    )
-    json_path = out / "summary.json"
-    json_path.write_text(json.dumps(summary, indent=2) + "\n")
-    print("[4/4] drawing the figures", flush=True)
-    r = study.result
-    pose = closed_form(r.trajectory.q_act, params, check=False)
-    pngs = [
-        plots.plot_torques(r, out / "torques.png"),
-        plots.plot_spring(r, out / "spring.png"),
-        plots.plot_angle_relations(
-            pose, out / "angle_relations.png", title="α, β, β1 along the gait cycle"
-        ),
-        plot_fit(gait.trial, gait.cycle, gait.fit, out / "gait_fit.png"),
-    ]
-    print()
-    print(format_summary(study))
-    print()
+    in_range(n, "--samples", MIN_SAMPLES, 100_000, "samples per cycle")
+    names = ["torques.csv", "summary.json", "torques.png", "spring.png"]
+    names += ["angle_relations.png", "gait_fit.png"]
+    with OutputFolder(args.out, "torques", force=args.force) as folder:
+        folder.check_free(*names)
+        print(
+            f"[1/4] reading and fitting the gait: {args.gait or 'default (gaitutils normal.gcd)'}",
+            flush=True,
+        )
+        gait = load_gait_input(args.gait, side=args.side)
+        mech = load_leg(args.params)
+        params = mech.params
+        assert params is not None
+        k = params.k_N_per_mm if args.stiffness is None else args.stiffness
+        f0 = params.F0_N if args.preload is None else args.preload
+        spring = SpringLaw.from_user(
+            k, f0, float(mech.spring_reference_length_m), compression_only=args.compression_only
+        )
+        print(f"[2/4] closing the loops and solving the torques at {n} samples", flush=True)
+        study = run_torque_study(
+            gait, spring, n_samples=n, mech=mech, check_stroke=not args.no_stroke_check
+        )
+        r = study.result
+        sp = study.summary["spring"]
+        checks = [
+            *gait_checks(gait),
+            loop_residual_check(worst_loop_residual(mech, r.motion.q), r.motion.q.shape[0]),
+            spring_energy_check(sp["energy_stored_J"], sp["energy_returned_J"], n),
+            spring_force_check(sp["peak_force_N"], params.F_max_N),
+        ]
+        print()
+        print(format_summary(study))
+        print()
+        enforce_checks(checks, args)
+        print("[3/4] writing the table and the summary", flush=True)
+        buffer = io.StringIO()
+        np.savetxt(
+            buffer,
+            csv_table(r),
+            delimiter=",",
+            header=",".join(CSV_COLUMNS),
+            comments="",
+            fmt="%.15g",
+        )
+        csv_path = folder.write_text("torques.csv", buffer.getvalue())
+        summary = dict(study.summary)
+        summary["self_checks"] = checks_record(checks)
+        summary["gait"] = {
+            "source": gait.source,
+            "side": gait.trial.side,
+            "cycle": gait.cycle.describe(),
+            "assumptions": list(gait.trial.assumptions),
+            "fourier_orders": list(gait.fit.orders),
+            "fourier_rmse_deg": [float(v) for v in gait.fit.rmse_deg],
+        }
+        summary["parameters"] = {
+            "params_file": str(mech.loops_path or ""),
+            **{k_: getattr(params, k_) for k_ in params.names()},
+        }
+        summary["conventions"] = (
+            "study frame: x forward, y down; torques positive in the direction "
+            "of positive joint angle; pin forces: rear chain on front chain"
+        )
+        json_path = folder.write_text("summary.json", json.dumps(summary, indent=2) + "\n")
+        print("[4/4] drawing the figures", flush=True)
+        pose = closed_form(r.trajectory.q_act, params, check=False)
+        pngs = [
+            folder.write_with("torques.png", lambda tmp: plots.plot_torques(r, tmp)),
+            folder.write_with("spring.png", lambda tmp: plots.plot_spring(r, tmp)),
+            folder.write_with(
+                "angle_relations.png",
+                lambda tmp: plots.plot_angle_relations(
+                    pose, tmp, title="α, β, β1 along the gait cycle"
+                ),
+            ),
+            folder.write_with(
+                "gait_fit.png", lambda tmp: plot_fit(gait.trial, gait.cycle, gait.fit, tmp)
+            ),
+        ]
     for path in (csv_path, json_path, *pngs):
         print(f"wrote {path}")
     print(f"done in {time.perf_counter() - t0:.1f} s")

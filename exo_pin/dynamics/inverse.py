@@ -108,7 +108,9 @@ def close_trajectory(
             )
         except ClosureError as exc:
             where = f"at t = {traj.time_s[i]:.4f} s of {traj.source or 'the trajectory'}"
-            raise type(exc)(exc.angles_deg, exc.condition, where) from None
+            err = type(exc)(exc.angles_deg, exc.condition, where)
+            err.time_s = float(traj.time_s[i])  # type: ignore[attr-defined]
+            raise err from None
         motion = dependent_motion(mech, sol.q, traj.v_act[i], traj.a_act[i], data)
         Q[i], V[i], A[i] = sol.q, motion.v, motion.a
         q_prev = sol.q

@@ -28,6 +28,7 @@ __all__ = [
     "loop_jacobian",
     "loop_residual",
     "solve_closure",
+    "worst_loop_residual",
 ]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -263,3 +264,10 @@ def dependent_motion(
     a[aidx] = np.asarray(a_actuated, dtype=float)
     a[pidx] = G[pidx] @ a[aidx] - np.linalg.solve(jp, drift)
     return MotionSolution(G=G, v=v, a=a, drift=drift)
+
+
+def worst_loop_residual(mech: Mechanism, q: ArrayLike) -> float:
+    """The largest ``‖loop residual‖∞`` over configurations ``q`` of shape ``(N, nq)`` [m]."""
+    data = mech.new_data()
+    rows = np.atleast_2d(np.asarray(q, dtype=float))
+    return max(float(np.max(np.abs(loop_residual(mech, qi, data)))) for qi in rows)

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from ..dynamics.inverse import TorqueResult, Trajectory, leg_torques, work_per_joint
 from ..dynamics.spring import SpringLaw
-from ..errors import ParameterError
+from ..errors import ClosureError, ParameterError
 from ..gait import GaitCycle, GaitFit, GaitTrial, fit_gait, load_default_gait, load_gait
 from ..mechanism.leg import load_leg
 from ..mechanism.model import Mechanism
@@ -26,6 +26,7 @@ __all__ = [
     "CSV_COLUMNS",
     "DEFAULT_SAMPLES",
     "JOINTS",
+    "MIN_SAMPLES",
     "GaitInput",
     "TorqueStudy",
     "csv_table",
@@ -38,6 +39,8 @@ __all__ = [
 
 JOINTS = ("waist", "hip", "knee", "ankle")
 DEFAULT_SAMPLES = 100
+MIN_SAMPLES = 20
+"""Fewest samples per cycle: below it the quadratures (work, spring energy) are too coarse."""
 """Samples per gait cycle (the study samples every 0.02 s: ~55 per 1.1 s stride)."""
 
 CSV_COLUMNS = (
@@ -81,8 +84,10 @@ def load_gait_input(path: str | Path | None = None, side: str = "r") -> GaitInpu
 
 def sample_cycle(fit: GaitFit, n_samples: int = DEFAULT_SAMPLES) -> Trajectory:
     """``θ, θ̇, θ̈`` of the fit at ``n_samples`` uniform times over one period ``[0, T)``."""
-    if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) or n_samples < 8:
-        raise ParameterError(f"--samples must be an integer >= 8, however it is {n_samples!r}")
+    if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) or n_samples < MIN_SAMPLES:
+        raise ParameterError(
+            f"--samples must be an integer >= {MIN_SAMPLES}, however it is {n_samples!r}"
+        )
     t = np.arange(int(n_samples)) * fit.period_s / int(n_samples)
     th, dth, ddth = fit.evaluate(t)
     return Trajectory(t, th, dth, ddth, source=Path(str(fit.source)).name)
@@ -126,7 +131,10 @@ def run_torque_study(
             mech.params.k_N_per_mm, mech.params.F0_N, float(mech.spring_reference_length_m)
         )
     traj = sample_cycle(gait.fit, n_samples)
-    result = leg_torques(mech, traj, spring, check_limits=check_stroke)
+    try:
+        result = leg_torques(mech, traj, spring, check_limits=check_stroke)
+    except ClosureError as exc:
+        raise _in_file_time(exc, gait) from None
     summary = summarise(result, gait.fit.period_s)
     assert mech.params is not None
     lo, hi = mech.params.stroke_m
@@ -134,6 +142,20 @@ def run_torque_study(
     summary["spring"]["out_of_stroke_fraction"] = float(np.mean(outside))
     summary["spring"]["out_of_stroke_times_s"] = [float(v) for v in traj.time_s[outside]]
     return TorqueStudy(gait, mech, result, summary)
+
+
+def _in_file_time(exc: ClosureError, gait: GaitInput) -> ClosureError:
+    """The same error, its time told in the gait file's time (the cycle starts at its start)."""
+    t = getattr(exc, "time_s", None)
+    if t is None:
+        return exc
+    name = Path(str(gait.source)).name
+    file_t = gait.cycle.start_s + float(t)
+    if gait.trial.time_s.size and gait.cycle.method.startswith("whole normalised"):
+        where = f"at {100 * float(t) / gait.cycle.period_s:.1f} % of the cycle of {name}"
+    else:
+        where = f"at t = {file_t:.4f} s of {name}"
+    return type(exc)(exc.angles_deg, exc.condition, where)
 
 
 def _change_pct(new: float, old: float) -> float | None:
@@ -236,18 +258,18 @@ def format_summary(study: TorqueStudy, progress: Callable[[str], None] | None = 
         "",
         "torque the wearer supplies; change = with the spring against without; "
         "W+/W- = positive/negative work per cycle (with the spring)",
-        f"{'joint':<7}{'peak [N·m]':>12}{'no spring':>11}{'change':>9}"
-        f"{'RMS [N·m]':>12}{'no spring':>11}{'change':>9}{'W+ [J]':>9}{'W- [J]':>9}",
+        f"{'joint':<7} {'peak [N·m]':>11} {'no spring':>10} {'change':>8}"
+        f" {'RMS [N·m]':>11} {'no spring':>10} {'change':>8} {'W+ [J]':>8} {'W- [J]':>8}",
     ]
     for name, j in s["joints"].items():
 
         def pct(v: float | None) -> str:
-            return "   n/a" if v is None else f"{v:+8.1f}%"
+            return "n/a" if v is None else f"{v:+.1f}%"
 
         lines.append(
-            f"{name:<7}{j['peak_Nm']:>12.3f}{j['peak_nospring_Nm']:>11.3f}{pct(j['peak_change_pct']):>9}"
-            f"{j['rms_Nm']:>12.3f}{j['rms_nospring_Nm']:>11.3f}{pct(j['rms_change_pct']):>9}"
-            f"{j['positive_work_J']:>9.3f}{j['negative_work_J']:>9.3f}"
+            f"{name:<7} {j['peak_Nm']:>11.3f} {j['peak_nospring_Nm']:>10.3f} {pct(j['peak_change_pct']):>8}"
+            f" {j['rms_Nm']:>11.3f} {j['rms_nospring_Nm']:>10.3f} {pct(j['rms_change_pct']):>8}"
+            f" {j['positive_work_J']:>8.3f} {j['negative_work_J']:>8.3f}"
         )
     lines += [
         "",

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 
-from .errors import ExoPinError
+from ..errors import ExoPinError
 
 __all__ = [
     "LOCK_NAME",

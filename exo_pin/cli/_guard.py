@@ -1,0 +1,124 @@
+"""What every subcommand's run is wrapped in: one-line errors, Ctrl-C, closed pipes, exit codes.
+
+Exit codes: 0 success; 2 an error the user can fix (the message says what);
+:data:`exo_pin.selfcheck.FAILED_CHECKS_EXIT` (3) a result that failed its own self-checks;
+70 an internal error (a bug: the message says how to get the traceback); 130 interrupted
+(Ctrl-C or SIGTERM). A closed stdout (``exo-pin gait | head``) is not an error: the rest of
+the printout is dropped, the work and its files are completed, and one note goes to stderr.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import sys
+from collections.abc import Callable, Iterator
+from types import FrameType
+from typing import TextIO
+
+__all__ = ["INTERNAL_ERROR_EXIT", "INTERRUPTED_EXIT", "USER_ERROR_EXIT", "run_guarded"]
+
+USER_ERROR_EXIT = 2
+INTERNAL_ERROR_EXIT = 70
+INTERRUPTED_EXIT = 130
+TRACEBACK_ENV = "EXO_PIN_TRACEBACK"
+
+
+class _PipeSafe:
+    """A stdout that, once its reader has gone, swallows what is written to it."""
+
+    def __init__(self, inner: TextIO) -> None:
+        self.inner = inner
+        self.broken = False
+
+    def _drop(self) -> None:
+        self.broken = True
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, self.inner.fileno())  # the interpreter's last flush finds no pipe
+            os.close(devnull)
+
+    def write(self, text: str) -> int:
+        if self.broken:
+            return len(text)
+        try:
+            return self.inner.write(text)
+        except BrokenPipeError:
+            self._drop()
+            return len(text)
+
+    def flush(self) -> None:
+        if self.broken:
+            return
+        try:
+            self.inner.flush()
+        except BrokenPipeError:
+            self._drop()
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self.inner, name)
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises KeyboardInterrupt like Ctrl-C (main thread only)."""
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        raise KeyboardInterrupt
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _say(command: str, kind: str, text: str) -> None:
+    print(f"exo-pin {command}: {kind}: {text}", file=sys.stderr, flush=True)
+
+
+def run_guarded(command: str, work: Callable[[], int]) -> int:
+    """Run ``work()`` and turn whatever escapes it into one line on stderr and an exit code."""
+    out = _PipeSafe(sys.stdout)  # type: ignore[arg-type]
+    sys.stdout = out  # type: ignore[assignment]
+    try:
+        with _terminate_as_interrupt():
+            return work()
+    except KeyboardInterrupt:
+        _say(
+            command,
+            "interrupted",
+            "stopped on request (Ctrl-C); files already written are complete, none is "
+            "half-written",
+        )
+        return INTERRUPTED_EXIT
+    except MemoryError:
+        _say(command, "error", "out of memory: ask for a smaller problem (fewer samples, a "
+             "coarser grid)")
+        return USER_ERROR_EXIT
+    except OSError as exc:
+        target = exc.filename if exc.filename is not None else "a file"
+        _say(command, "error", f"{target}: {exc.strerror or exc}: check the path and its "
+             "permissions")
+        return USER_ERROR_EXIT
+    except Exception as exc:
+        if os.environ.get(TRACEBACK_ENV):
+            raise
+        text = " ".join(str(exc).split()) or "(no message)"
+        _say(
+            command,
+            "internal error",
+            f"{type(exc).__name__}: {text[:300]} — this is a bug in exo-pin; rerun with "
+            f"{TRACEBACK_ENV}=1 for the traceback and report it with the command line",
+        )
+        return INTERNAL_ERROR_EXIT
+    finally:
+        sys.stdout = out.inner
+        if out.broken:
+            _say(command, "note", "the output pipe closed early; the rest of the printout "
+                 "was dropped (the work was completed and its files written)")

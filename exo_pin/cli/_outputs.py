@@ -1,0 +1,76 @@
+"""Options and steps every writing subcommand shares: --force, --accept-failed-checks, checks."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ..selfcheck import Check
+
+__all__ = ["add_output_options", "enforce_checks", "gait_checks", "in_range"]
+
+
+def add_output_options(p: argparse.ArgumentParser, *, force: bool = True) -> None:
+    """Add ``--accept-failed-checks`` (and ``--force``) to a subcommand."""
+    p.add_argument(
+        "--accept-failed-checks",
+        action="store_true",
+        help="write and keep a result that fails its own self-checks (they are recorded); "
+        "without it such a run writes nothing and exits with status 3",
+    )
+    if force:
+        p.add_argument(
+            "--force",
+            action="store_true",
+            help="replace output files exo-pin did not write (or that changed since)",
+        )
+
+
+def gait_checks(gait: Any, rmse_target_deg: float | None = None, r2_min: float | None = None) -> list[Check]:
+    """The gait's self-checks: the cycle closes, is one cycle, and the fit meets its criterion."""
+    from ..gait import JOINT_LABELS
+    from ..gait.fourier import DEFAULT_R2_MIN, DEFAULT_RMSE_TARGET_DEG
+    from ..gait.plausibility import cycle_checks
+    from ..selfcheck import fit_checks
+
+    target = DEFAULT_RMSE_TARGET_DEG if rmse_target_deg is None else rmse_target_deg
+    floor = DEFAULT_R2_MIN if r2_min is None else r2_min
+    return [
+        *cycle_checks(gait.trial, gait.cycle),
+        *fit_checks(gait.fit.rmse_deg, gait.fit.r2, JOINT_LABELS, target, floor),
+    ]
+
+
+def enforce_checks(checks: Sequence[Check], args: argparse.Namespace) -> None:
+    """Print the self-checks; refuse a failed one unless ``--accept-failed-checks``.
+
+    Raises:
+        ChecksFailedError: a check failed and the user did not accept it (nothing written).
+    """
+    from ..selfcheck import ChecksFailedError, format_checks
+
+    print(format_checks(checks), flush=True)
+    failed = [c for c in checks if not c.passed]
+    if not failed:
+        return
+    if not getattr(args, "accept_failed_checks", False):
+        raise ChecksFailedError(failed)
+    print(
+        f"WARNING: {len(failed)} self-check(s) failed; writing anyway as asked "
+        "(--accept-failed-checks); the summary records them",
+        flush=True,
+    )
+
+
+def in_range(value: float | None, flag: str, lo: float, hi: float, unit: str, why: str = "") -> None:
+    """Refuse a CLI number outside its plausible range ``[lo, hi]``, naming the range."""
+    from ..errors import ParameterError
+
+    if value is None or lo <= value <= hi:
+        return
+    extra = f" ({why})" if why else ""
+    raise ParameterError(
+        f"{flag} {value:g} {unit} is outside its plausible range {lo:g}–{hi:g} {unit}{extra}"
+    )
