@@ -98,13 +98,19 @@ def run_guarded(command: str, work: Callable[[], int]) -> int:
         )
         return INTERRUPTED_EXIT
     except MemoryError:
-        _say(command, "error", "out of memory: ask for a smaller problem (fewer samples, a "
-             "coarser grid)")
+        _say(
+            command,
+            "error",
+            "out of memory: ask for a smaller problem (fewer samples, a " "coarser grid)",
+        )
         return USER_ERROR_EXIT
     except OSError as exc:
         target = exc.filename if exc.filename is not None else "a file"
-        _say(command, "error", f"{target}: {exc.strerror or exc}: check the path and its "
-             "permissions")
+        _say(
+            command,
+            "error",
+            f"{target}: {exc.strerror or exc}: check the path and its " "permissions",
+        )
         return USER_ERROR_EXIT
     except Exception as exc:
         if os.environ.get(TRACEBACK_ENV):
@@ -120,5 +126,9 @@ def run_guarded(command: str, work: Callable[[], int]) -> int:
     finally:
         sys.stdout = out.inner
         if out.broken:
-            _say(command, "note", "the output pipe closed early; the rest of the printout "
-                 "was dropped (the work was completed and its files written)")
+            _say(
+                command,
+                "note",
+                "the output pipe closed early; the rest of the printout "
+                "was dropped (the work was completed and its files written)",
+            )

@@ -28,7 +28,9 @@ def add_output_options(p: argparse.ArgumentParser, *, force: bool = True) -> Non
         )
 
 
-def gait_checks(gait: Any, rmse_target_deg: float | None = None, r2_min: float | None = None) -> list[Check]:
+def gait_checks(
+    gait: Any, rmse_target_deg: float | None = None, r2_min: float | None = None
+) -> list[Check]:
     """The gait's self-checks: the cycle closes, is one cycle, and the fit meets its criterion."""
     from ..gait import JOINT_LABELS
     from ..gait.fourier import DEFAULT_R2_MIN, DEFAULT_RMSE_TARGET_DEG
@@ -64,7 +66,9 @@ def enforce_checks(checks: Sequence[Check], args: argparse.Namespace) -> None:
     )
 
 
-def in_range(value: float | None, flag: str, lo: float, hi: float, unit: str, why: str = "") -> None:
+def in_range(
+    value: float | None, flag: str, lo: float, hi: float, unit: str, why: str = ""
+) -> None:
     """Refuse a CLI number outside its plausible range ``[lo, hi]``, naming the range."""
     from ..errors import ParameterError
 

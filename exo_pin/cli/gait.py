@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ._outputs import add_output_options
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -82,17 +87,18 @@ def add(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--flip", default="", metavar="LIST", help="CSV quantities to negate, e.g. knee,pelvis"
     )
+    add_output_options(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
     from pathlib import Path
 
     from ..errors import ParameterError
-    from ..gait import JOINT_LABELS, CsvLayout, fit_gait, load_gait
-    from ..gait.plot import plot_fit
+    from ..gait import CsvLayout
     from ..gait.trial import default_gait_path
+    from ..report.output_folder import OutputFolder
+    from ..selfcheck import ChecksFailedError
 
     files = [Path(f) for f in args.files] or [default_gait_path()]
     if len(files) > 1 and (args.grf or args.heel_strikes):
@@ -110,60 +116,135 @@ def run(args: argparse.Namespace) -> int:
             units=args.units,
             flip=tuple(s.strip() for s in args.flip.split(",") if s.strip()),
         )
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    if args.rmse_target_deg is not None and not 0 < args.rmse_target_deg <= 10:
+        raise ParameterError(
+            f"--rmse-target-deg {args.rmse_target_deg:g} is outside its plausible range "
+            "(0, 10] deg"
+        )
+    if not 0 <= args.r2_min <= 1:
+        raise ParameterError(f"--r2-min {args.r2_min:g} is outside its range 0–1")
+    if args.order is not None and not 0 <= args.order <= 30:
+        raise ParameterError(f"--order {args.order} is outside its range 0–30")
+    if not 1 <= args.max_order <= 30:
+        raise ParameterError(f"--max-order {args.max_order} is outside its range 1–30")
+    stems = _unique_stems(files)
+    outputs = [f"{st}{suffix}" for st in stems for suffix in _SUFFIXES]
+    with OutputFolder(args.out, "gait", force=args.force) as folder:
+        folder.check_free(*outputs)
+        fitted = [_one(p, st, args, layout) for p, st in zip(files, stems, strict=True)]
+        failed = [c for f in fitted for c in f.checks if not c.passed]
+        if failed and not args.accept_failed_checks:
+            raise ChecksFailedError(failed)
+        if failed:
+            print(f"WARNING: {len(failed)} self-check(s) failed; writing anyway as asked")
+        for f in fitted:
+            f.write(folder)
+    return 0
+
+
+_SUFFIXES = ("_fourier.json", "_fourier.csv", "_fit.png")
+
+
+def _unique_stems(files: list[Path]) -> list[str]:
+    """Output stems, distinct even for inputs of the same name in different folders."""
+    from ..errors import ParameterError
+
     stems = [f.stem for f in files]
-    for path in files:
-        stem = path.stem if stems.count(path.stem) == 1 else f"{path.stem}_{path.suffix[1:]}"
-        trial, cycle = load_gait(
-            path,
-            args.side,
-            grf=args.grf,
-            heel_strikes=args.heel_strikes,
-            stride_time_s=args.stride_time,
-            model=args.model,
-            csv_layout=layout,
-            time_is_cycle={"auto": None, "seconds": False, "cycle": True}[args.time_kind],
-            grf_threshold_n=args.threshold_n,
-            find_grf=not args.no_grf_search,
+    out = []
+    for f in files:
+        stem = f.stem
+        if stems.count(stem) > 1:
+            stem = f"{f.stem}_{f.suffix[1:]}" if f.suffix else f.stem
+            same = [g for g in files if g.stem == f.stem and g.suffix == f.suffix]
+            if len(same) > 1:
+                stem = f"{f.parent.name or 'here'}_{stem}"
+        out.append(stem)
+    if len(set(out)) != len(out):
+        dup = sorted({s for s in out if out.count(s) > 1})
+        raise ParameterError(
+            f"these FILEs would write the same outputs ({', '.join(dup)}): give them distinct "
+            "names or run them into separate --out folders"
         )
-        fit = fit_gait(
-            trial,
-            cycle,
-            order=args.order,
-            max_order=args.max_order,
-            rmse_target_deg=args.rmse_target_deg,
-            r2_min=args.r2_min,
-            fit_omega=args.fit_omega,
+    return out
+
+
+def _one(path: Path, stem: str, args: argparse.Namespace, layout: Any) -> _Fitted:
+    """Read, fit and check one FILE; print what was found (nothing is written yet)."""
+    from ..gait import JOINT_LABELS, fit_gait, load_gait
+    from ..selfcheck import checks_record, format_checks
+    from ..study.torques import GaitInput
+    from ._outputs import gait_checks
+
+    trial, cycle = load_gait(
+        path,
+        args.side,
+        grf=args.grf,
+        heel_strikes=args.heel_strikes,
+        stride_time_s=args.stride_time,
+        model=args.model,
+        csv_layout=layout,
+        time_is_cycle={"auto": None, "seconds": False, "cycle": True}[args.time_kind],
+        grf_threshold_n=args.threshold_n,
+        find_grf=not args.no_grf_search,
+    )
+    fit = fit_gait(
+        trial,
+        cycle,
+        order=args.order,
+        max_order=args.max_order,
+        rmse_target_deg=args.rmse_target_deg,
+        r2_min=args.r2_min,
+        fit_omega=args.fit_omega,
+    )
+    print(f"gait: {trial.source} (side {trial.side})")
+    print("  columns: " + ", ".join(f"{q} = {c}" for q, c in trial.columns.items()))
+    print("  assumptions:")
+    for text in trial.assumptions:
+        print(f"    - {text}")
+    print(f"  cycle: {cycle.describe()}")
+    print(f"  fit (eq. 21) on {fit.n_samples} samples: {fit.criterion}")
+    print(f"    {'joint':<10} {'order':>5} {'RMSE [deg]':>11} {'max [deg]':>10} {'R²':>9}")
+    for j, label in enumerate(JOINT_LABELS):
+        print(
+            f"    {label:<10} {fit.orders[j]:>5} {fit.rmse_deg[j]:>11.3f} "
+            f"{fit.max_error_deg[j]:>10.3f} {fit.r2[j]:>9.5f}"
         )
-        print(f"gait: {trial.source} (side {trial.side})")
-        print("  columns: " + ", ".join(f"{q} = {c}" for q, c in trial.columns.items()))
-        print("  assumptions:")
-        for text in trial.assumptions:
-            print(f"    - {text}")
-        print(f"  cycle: {cycle.describe()}")
-        print(f"  fit (eq. 21) on {fit.n_samples} samples: {fit.criterion}")
-        print(f"    {'joint':<10} {'order':>5} {'RMSE [deg]':>11} {'max [deg]':>10} {'R²':>9}")
-        for j, label in enumerate(JOINT_LABELS):
-            print(
-                f"    {label:<10} {fit.orders[j]:>5} {fit.rmse_deg[j]:>11.3f} "
-                f"{fit.max_error_deg[j]:>10.3f} {fit.r2[j]:>9.5f}"
-            )
-        record = fit.to_dict()
-        record["columns"] = dict(trial.columns)
-        record["assumptions"] = list(trial.assumptions)
-        record["cycle"] = {
-            "start_s": cycle.start_s,
-            "end_s": cycle.end_s,
-            "period_s": cycle.period_s,
-            "method": cycle.method,
-            "events_s": {k: list(v) for k, v in cycle.events_s.items()},
-        }
-        json_path = out / f"{stem}_fourier.json"
-        csv_path = out / f"{stem}_fourier.csv"
-        json_path.write_text(json.dumps(record, indent=2, ensure_ascii=False) + "\n")
-        csv_path.write_text(fit.to_csv())
-        png_path = plot_fit(trial, cycle, fit, out / f"{stem}_fit.png")
+    checks = gait_checks(GaitInput(trial, cycle, fit), args.rmse_target_deg, args.r2_min)
+    print("  " + format_checks(checks).replace("\n", "\n  "), flush=True)
+    record = fit.to_dict()
+    record["self_checks"] = checks_record(checks)
+    record["columns"] = dict(trial.columns)
+    record["assumptions"] = list(trial.assumptions)
+    record["cycle"] = {
+        "start_s": cycle.start_s,
+        "end_s": cycle.end_s,
+        "period_s": cycle.period_s,
+        "method": cycle.method,
+        "events_s": {k: list(v) for k, v in cycle.events_s.items()},
+    }
+    return _Fitted(stem, trial, cycle, fit, record, checks)
+
+
+@dataclass(frozen=True)
+class _Fitted:
+    stem: str
+    trial: Any
+    cycle: Any
+    fit: Any
+    record: dict[str, Any]
+    checks: list[Any]
+
+    def write(self, folder: Any) -> None:
+        import json
+
+        from ..gait.plot import plot_fit
+
+        text = json.dumps(self.record, indent=2, ensure_ascii=False) + "\n"
+        json_path = folder.write_text(f"{self.stem}_fourier.json", text)
+        csv_path = folder.write_text(f"{self.stem}_fourier.csv", self.fit.to_csv())
+        png_path = folder.write_with(
+            f"{self.stem}_fit.png",
+            lambda tmp: plot_fit(self.trial, self.cycle, self.fit, tmp),
+        )
         for written in (json_path, csv_path, png_path):
             print(f"  wrote {written}")
-    return 0

@@ -57,8 +57,12 @@ def run(args: argparse.Namespace) -> int:
     from ..mechanism.leg import load_leg
     from ..report import plots
     from ..report.output_folder import OutputFolder
-    from ..selfcheck import checks_record, loop_residual_check, spring_energy_check
-    from ..selfcheck import spring_force_check
+    from ..selfcheck import (
+        checks_record,
+        loop_residual_check,
+        spring_energy_check,
+        spring_force_check,
+    )
     from ..study.torques import (
         CSV_COLUMNS,
         DEFAULT_SAMPLES,

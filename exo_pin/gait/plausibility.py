@@ -113,7 +113,9 @@ def _noise(values: NDArray[np.float64]) -> float:
     return mad / 0.6745 / math.sqrt(6.0)
 
 
-def repeat_correlation(t_s: NDArray[np.float64], y: NDArray[np.float64], period_s: float) -> tuple[float, int]:
+def repeat_correlation(
+    t_s: NDArray[np.float64], y: NDArray[np.float64], period_s: float
+) -> tuple[float, int]:
     """The largest mean circular autocorrelation of the joints at lag ``T/m``, ``m = 2…5``.
 
     Args:

@@ -109,7 +109,9 @@ class OutputFolder:
         flag: the CLI option that named the folder, for messages (e.g. ``"--out"``).
     """
 
-    def __init__(self, folder: str | Path, command: str, *, force: bool = False, flag: str = "--out"):
+    def __init__(
+        self, folder: str | Path, command: str, *, force: bool = False, flag: str = "--out"
+    ):
         self.folder = Path(folder)
         self.command = command
         self.force = force

@@ -84,7 +84,8 @@ def load_gait_input(path: str | Path | None = None, side: str = "r") -> GaitInpu
 
 def sample_cycle(fit: GaitFit, n_samples: int = DEFAULT_SAMPLES) -> Trajectory:
     """``θ, θ̇, θ̈`` of the fit at ``n_samples`` uniform times over one period ``[0, T)``."""
-    if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) or n_samples < MIN_SAMPLES:
+    integer = isinstance(n_samples, int | np.integer) and not isinstance(n_samples, bool)
+    if not integer or n_samples < MIN_SAMPLES:
         raise ParameterError(
             f"--samples must be an integer >= {MIN_SAMPLES}, however it is {n_samples!r}"
         )
@@ -267,7 +268,8 @@ def format_summary(study: TorqueStudy, progress: Callable[[str], None] | None = 
             return "n/a" if v is None else f"{v:+.1f}%"
 
         lines.append(
-            f"{name:<7} {j['peak_Nm']:>11.3f} {j['peak_nospring_Nm']:>10.3f} {pct(j['peak_change_pct']):>8}"
+            f"{name:<7} {j['peak_Nm']:>11.3f} {j['peak_nospring_Nm']:>10.3f}"
+            f" {pct(j['peak_change_pct']):>8}"
             f" {j['rms_Nm']:>11.3f} {j['rms_nospring_Nm']:>10.3f} {pct(j['rms_change_pct']):>8}"
             f" {j['positive_work_J']:>8.3f} {j['negative_work_J']:>8.3f}"
         )
