@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ._args import number_arg, pair
+from ._outputs import add_output_options
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -33,6 +34,7 @@ def add(sub: argparse._SubParsersAction) -> None:
         "--no-stroke-check", action="store_true", help="compute even where the CS leaves its stroke"
     )
     p.add_argument("--out", default="results", help="output folder (default results/)")
+    add_output_options(p)
     p.set_defaults(func=run)
 
 
@@ -40,7 +42,6 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
     import json
     import time
-    from pathlib import Path
 
     import numpy as np
 
@@ -48,11 +49,22 @@ def run(args: argparse.Namespace) -> int:
     from ..design.study import objective_curve, parse_vary, run_spring_design
     from ..errors import ParameterError
     from ..mechanism.leg import load_leg
+    from ..report.output_folder import OutputFolder
     from ..report.plots import plot_objective_curve
-    from ..study.torques import DEFAULT_SAMPLES, load_gait_input
+    from ..selfcheck import at_least, at_most, checks_record
+    from ..study.torques import DEFAULT_SAMPLES, MIN_SAMPLES, load_gait_input
+    from ._outputs import enforce_checks, gait_checks, in_range
 
     t0 = time.perf_counter()
     vary = parse_vary(args.vary)
+    if args.a5_bounds is not None and "a5" not in vary:
+        raise ParameterError(
+            f"--a5-bounds {args.a5_bounds} is given but a5 is not varied: add a5 to --vary "
+            "(e.g. --vary k,F0,a5) or drop --a5-bounds"
+        )
+    in_range(args.force_max, "--force-max", 1.0, 50_000.0, "N")
+    if args.samples is not None:
+        in_range(args.samples, "--samples", MIN_SAMPLES, 100_000, "samples per cycle")
     weights = None
     if args.weights is not None:
         try:
@@ -61,119 +73,162 @@ def run(args: argparse.Namespace) -> int:
             raise ParameterError(
                 f"--weights takes 4 numbers w1,w2,w3,w4, got {args.weights!r}"
             ) from None
-    print(
-        f"[1/3] reading and fitting the gait: {args.gait or 'default (gaitutils normal.gcd)'}",
-        flush=True,
-    )
-    gait = load_gait_input(args.gait, side=args.side)
-    mech = load_leg(args.params)
-    assert mech.params is not None
-    bounds = DesignBounds.from_params(mech.params)
-    kb = pair(args.k_bounds, "--k-bounds", "N/mm")
-    if kb:
-        bounds = dataclasses.replace(bounds, k_min_N_per_m=kb[0] * 1000, k_max_N_per_m=kb[1] * 1000)
-    fb = pair(args.F0_bounds, "--F0-bounds", "N")
-    if fb:
-        bounds = dataclasses.replace(bounds, F0_min_N=fb[0], F0_max_N=fb[1])
-    if args.force_max is not None:
-        bounds = dataclasses.replace(bounds, F_max_N=args.force_max)
-    ab = pair(args.a5_bounds, "--a5-bounds", "mm")
-    a5b = (ab[0] / 1000, ab[1] / 1000) if ab else None
-    n = DEFAULT_SAMPLES if args.samples is None else args.samples
-    print(
-        f"[2/3] optimising {', '.join(vary)} for the {args.objective} objective at {n} samples"
-        + (" (through the CasADi mirror: about a second)" if "a5" in vary else ""),
-        flush=True,
-    )
-    study = run_spring_design(
-        gait,
-        objective=args.objective,
-        vary=vary,
-        compression_only=args.compression_only,
-        n_samples=n,
-        weights=weights,
-        bounds=bounds,
-        a5_bounds_m=a5b,
-        mech=mech,
-        check_stroke=not args.no_stroke_check,
-    )
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    print("[3/3] writing the record and the figure", flush=True)
-    record = study.record()
-    record["gait"] = {
-        "source": gait.source,
-        "side": gait.trial.side,
-        "n_samples": n,
-        "period_s": gait.fit.period_s,
-    }
-    record["bounds"] = {
-        "k_N_per_mm": [bounds.k_min_N_per_m / 1000, bounds.k_max_N_per_m / 1000],
-        "F0_N": [bounds.F0_min_N, bounds.F0_max_N],
-        "F_max_N": bounds.F_max_N,
-    }
-    json_path = out / "optimise.json"
-    json_path.write_text(json.dumps(record, indent=2) + "\n")
-    ks, vals = objective_curve(study)
-    png = plot_objective_curve(
-        ks,
-        vals,
-        objective=study.objective,
-        unit=study.unit,
-        k_opt_N_per_mm=study.k_N_per_m / 1000,
-        value_opt=study.objective_value,
-        study_points={
-            "study k = 2 N/mm (F0 = 0)": (2.0, study.objective_at_k2),
-            "study optimum k = 5.7995 N/mm (F0 = 0)": (5.7995, study.objective_at_k5_7995),
-        },
-        F0_N=study.F0_N,
-        path=out / "optimise.png",
-    )
-    u = study.unit
-    print()
-    print(f"objective: {study.objective} [{u}] over {gait.source} ({n} samples)")
-    if not study.no_spring_helps:
-        print("no spring lowers the objective on this gait: the optimum is k = 0 (no spring)")
-    print(
-        f"optimum:   k = {study.k_N_per_m / 1000:.4f} N/mm, F0 = {study.F0_N:.2f} N"
-        + (
-            f", a5 = {study.a5_m * 1000:.2f} mm"
-            if "a5" in vary
-            else f" (a5 = {study.a5_m * 1000:g} mm fixed)"
-        )
-        + ("" if "F0" in vary else " (F0 fixed)")
-    )
-    print(f"  objective at the optimum     {study.objective_value:10.4f} {u}")
-    print(
-        f"  at the study's k = 2 N/mm    {study.objective_at_k2:10.4f} {u} "
-        f"({record['improvement_over_k2_pct']:+.2f}% better at the optimum)"
-    )
-    print(
-        f"  at the study's k = 5.7995    {study.objective_at_k5_7995:10.4f} {u} "
-        f"({record['improvement_over_k5_7995_pct']:+.2f}% better at the optimum)"
-    )
-    print(f"  with no spring               {study.objective_no_spring:10.4f} {u}")
-    if study.mirror_objective_value is not None:
+        if weights.size != 4 or not np.all(np.isfinite(weights)) or np.any(weights < 0):
+            raise ParameterError(
+                f"--weights takes 4 finite numbers ≥ 0 (w1,w2,w3,w4), got {args.weights!r}"
+            )
+        if not np.any(weights > 0):
+            raise ParameterError(f"--weights must not all be 0, got {args.weights!r}")
+    with OutputFolder(args.out, "optimise", force=args.force) as folder:
+        folder.check_free("optimise.json", "optimise.png")
         print(
-            f"  checked with Pinocchio on the rebuilt leg: {study.objective_value:.6f} "
-            f"(CasADi mirror: {study.mirror_objective_value:.6f})"
+            f"[1/3] reading and fitting the gait: {args.gait or 'default (gaitutils normal.gcd)'}",
+            flush=True,
         )
-    print(
-        "  RMS torque change against no spring: "
-        + ", ".join(
-            f"{j} {v:+.1f}%" if v is not None else f"{j} n/a"
-            for j, v in study.per_joint_change_pct.items()
+        gait = load_gait_input(args.gait, side=args.side)
+        mech = load_leg(args.params)
+        assert mech.params is not None
+        bounds = DesignBounds.from_params(mech.params)
+        kb = pair(args.k_bounds, "--k-bounds", "N/mm")
+        if kb:
+            bounds = dataclasses.replace(
+                bounds, k_min_N_per_m=kb[0] * 1000, k_max_N_per_m=kb[1] * 1000
+            )
+        fb = pair(args.F0_bounds, "--F0-bounds", "N")
+        if fb:
+            bounds = dataclasses.replace(bounds, F0_min_N=fb[0], F0_max_N=fb[1])
+        if args.force_max is not None:
+            bounds = dataclasses.replace(bounds, F_max_N=args.force_max)
+        ab = pair(args.a5_bounds, "--a5-bounds", "mm")
+        a5b = (ab[0] / 1000, ab[1] / 1000) if ab else None
+        n = DEFAULT_SAMPLES if args.samples is None else args.samples
+        print(
+            f"[2/3] optimising {', '.join(vary)} for the {args.objective} objective at {n} samples"
+            + (" (through the CasADi mirror: about a second)" if "a5" in vary else ""),
+            flush=True,
         )
-    )
-    print(
-        f"  d objective / dk at the optimum: {study.d_objective_dk_per_N_per_mm:.4g} {u} per N/mm"
-    )
-    print(
-        f"  active: {', '.join(study.active_constraints) or 'none (interior optimum)'}; "
-        f"IPOPT: {study.solver_status} in {study.iterations} iterations"
-    )
-    print()
-    print(f"wrote {json_path}")
-    print(f"wrote {png}")
-    print(f"done in {time.perf_counter() - t0:.1f} s")
+        study = run_spring_design(
+            gait,
+            objective=args.objective,
+            vary=vary,
+            compression_only=args.compression_only,
+            n_samples=n,
+            weights=weights,
+            bounds=bounds,
+            a5_bounds_m=a5b,
+            mech=mech,
+            check_stroke=not args.no_stroke_check,
+        )
+        checks = [*gait_checks(gait)]
+        if study.mirror_objective_value is not None:
+            scale = max(abs(study.objective_value), 1e-12)
+            checks.append(
+                at_most(
+                    "CasADi mirror vs Pinocchio at the optimum",
+                    abs(study.mirror_objective_value - study.objective_value) / scale,
+                    1e-6,
+                    detail="relative difference of the objective",
+                )
+            )
+        if bounds.k_min_N_per_m <= 0 <= bounds.k_max_N_per_m:
+            checks.append(
+                at_least(
+                    "optimum no worse than no spring",
+                    study.objective_no_spring - study.objective_value,
+                    -1e-9 * max(1.0, abs(study.objective_no_spring)),
+                    study.unit,
+                    detail="no spring minus the optimum; k = 0 lies inside the bounds",
+                )
+            )
+        solved = study.solver_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level", "exact")
+        checks.append(
+            at_least(
+                "solver converged",
+                1.0 if solved else 0.0,
+                1.0,
+                detail=f"status {study.solver_status}, {study.iterations} iterations",
+            )
+        )
+        enforce_checks(checks, args)
+        print("[3/3] writing the record and the figure", flush=True)
+        record = study.record()
+        record["gait"] = {
+            "source": gait.source,
+            "side": gait.trial.side,
+            "n_samples": n,
+            "period_s": gait.fit.period_s,
+        }
+        record["bounds"] = {
+            "k_N_per_mm": [bounds.k_min_N_per_m / 1000, bounds.k_max_N_per_m / 1000],
+            "F0_N": [bounds.F0_min_N, bounds.F0_max_N],
+            "F_max_N": bounds.F_max_N,
+        }
+        record["self_checks"] = checks_record(checks)
+        json_path = folder.write_text("optimise.json", json.dumps(record, indent=2) + "\n")
+        ks, vals = objective_curve(study)
+        png = folder.write_with(
+            "optimise.png",
+            lambda tmp: plot_objective_curve(
+                ks,
+                vals,
+                objective=study.objective,
+                unit=study.unit,
+                k_opt_N_per_mm=study.k_N_per_m / 1000,
+                value_opt=study.objective_value,
+                study_points={
+                    "study k = 2 N/mm (F0 = 0)": (2.0, study.objective_at_k2),
+                    "study optimum k = 5.7995 N/mm (F0 = 0)": (5.7995, study.objective_at_k5_7995),
+                },
+                F0_N=study.F0_N,
+                path=tmp,
+            ),
+        )
+        u = study.unit
+        print()
+        print(f"objective: {study.objective} [{u}] over {gait.source} ({n} samples)")
+        if not study.no_spring_helps:
+            print("no spring lowers the objective on this gait: the optimum is k = 0 (no spring)")
+        print(
+            f"optimum:   k = {study.k_N_per_m / 1000:.4f} N/mm, F0 = {study.F0_N:.2f} N"
+            + (
+                f", a5 = {study.a5_m * 1000:.2f} mm"
+                if "a5" in vary
+                else f" (a5 = {study.a5_m * 1000:g} mm fixed)"
+            )
+            + ("" if "F0" in vary else " (F0 fixed)")
+        )
+        print(f"  objective at the optimum     {study.objective_value:10.4f} {u}")
+        print(
+            f"  at the study's k = 2 N/mm    {study.objective_at_k2:10.4f} {u} "
+            f"({record['improvement_over_k2_pct']:+.2f}% better at the optimum)"
+        )
+        print(
+            f"  at the study's k = 5.7995    {study.objective_at_k5_7995:10.4f} {u} "
+            f"({record['improvement_over_k5_7995_pct']:+.2f}% better at the optimum)"
+        )
+        print(f"  with no spring               {study.objective_no_spring:10.4f} {u}")
+        if study.mirror_objective_value is not None:
+            print(
+                f"  checked with Pinocchio on the rebuilt leg: {study.objective_value:.6f} "
+                f"(CasADi mirror: {study.mirror_objective_value:.6f})"
+            )
+        print(
+            "  RMS torque change against no spring: "
+            + ", ".join(
+                f"{j} {v:+.1f}%" if v is not None else f"{j} n/a"
+                for j, v in study.per_joint_change_pct.items()
+            )
+        )
+        print(
+            "  d objective / dk at the optimum: "
+            f"{study.d_objective_dk_per_N_per_mm:.4g} {u} per N/mm"
+        )
+        print(
+            f"  active: {', '.join(study.active_constraints) or 'none (interior optimum)'}; "
+            f"IPOPT: {study.solver_status} in {study.iterations} iterations"
+        )
+        print()
+        print(f"wrote {json_path}")
+        print(f"wrote {png}")
+        print(f"done in {time.perf_counter() - t0:.1f} s")
     return 0
