@@ -77,5 +77,5 @@ def test_compression_only_slack_is_reported(tmp_path, capsys):
 def test_negative_stiffness_is_refused_and_nothing_is_written(tmp_path, capsys):
     assert main(["torques", "--stiffness", "-1", "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
-    assert "the spring stiffness must be >= 0 N/mm, however it is -1 N/mm" in err
+    assert "--stiffness -1 N/mm is outside its plausible range 0–200 N/mm" in err
     assert not (tmp_path / "r").exists()

@@ -317,7 +317,10 @@ def test_cli_writes_prints_and_refuses_to_overwrite(tmp_path, capsys) -> None:
     out.write_text("keep me")
     assert main(["export", "--mjcf", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err == f"exo-pin export: error: {out} exists; pass --force to overwrite it\n"
+    assert err == (
+        f"exo-pin export: error: {out}: changed since exo-pin wrote it: move it, choose another "
+        "--mjcf, or pass --force to replace it\n"
+    )
     assert out.read_text() == "keep me"
 
     assert main(["export", "--mjcf", str(out), "--force"]) == 0

@@ -234,19 +234,22 @@ def test_write_html_refuses_to_overwrite(demo: LegAnimation, tmp_path: Path) -> 
 
 def test_cli_view_html(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     target = tmp_path / "walk.html"
-    assert main(["view", "--html", str(target), "--samples", "12"]) == 0
+    assert main(["view", "--html", str(target), "--samples", "20"]) == 0
     out = capsys.readouterr().out
-    assert f"wrote {target}" in out and "motion: " in out and "12 samples" in out
-    first = target.stat().st_size
-    assert main(["view", "--html", str(target), "--samples", "12"]) == 2
+    assert f"wrote {target}" in out and "motion: " in out and "20 samples" in out
+    assert "ok     loop residual" in out
+    first = target.read_bytes()
+    target.write_text("my own page")
+    assert main(["view", "--html", str(target), "--samples", "20"]) == 2
     err = capsys.readouterr().err
     assert err.strip() == (
-        f"exo-pin view: error: {target} already exists; pass overwrite=True "
-        "(exo-pin view: --force) to replace it"
+        f"exo-pin view: error: {target}: changed since exo-pin wrote it: move it, choose "
+        "another --html, or pass --force to replace it"
     )
-    assert target.stat().st_size == first
-    assert main(["view", "--html", str(target), "--samples", "16", "--force"]) == 0
-    assert "16 samples" in capsys.readouterr().out
+    assert target.read_text() == "my own page"
+    assert main(["view", "--html", str(target), "--samples", "24", "--force"]) == 0
+    assert "24 samples" in capsys.readouterr().out
+    assert target.read_bytes() != first
 
 
 def _listeners(port: int) -> list[str]:

@@ -4,23 +4,42 @@ from __future__ import annotations
 
 import argparse
 
+from ._outputs import add_output_options
+
 
 def add(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("urdf", help="regenerate the URDF and loop declaration from parameters")
     p.add_argument("--params", default=None, help="parameter TOML (default: urdf/exo_leg.toml)")
     p.add_argument("--out-dir", default=None, help="where to write (default: beside --params)")
+    add_output_options(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from ..mechanism.params import DEFAULT_PARAMS_PATH
-    from ..mechanism.urdfgen import write_leg_files
+    from ..mechanism.closure import worst_loop_residual
+    from ..mechanism.leg import load_leg
+    from ..mechanism.params import DEFAULT_PARAMS_PATH, load_params
+    from ..mechanism.urdfgen import LOOPS_NAME, URDF_NAME, leg_loops_json, leg_urdf
+    from ..report.output_folder import OutputFolder
+    from ..selfcheck import loop_residual_check
+    from ._outputs import enforce_checks
 
     params_path = Path(args.params) if args.params else DEFAULT_PARAMS_PATH
     out_dir = Path(args.out_dir) if args.out_dir else params_path.parent
-    written = write_leg_files(params_path, out_dir)
+    params = load_params(params_path)
+    urdf_text, loops_text = leg_urdf(params), leg_loops_json(params)
+    with OutputFolder(out_dir, "urdf", force=args.force, flag="--out-dir") as folder:
+        folder.check_free(URDF_NAME, content=urdf_text.encode())
+        folder.check_free(LOOPS_NAME, content=loops_text.encode())
+        mech = load_leg(params)  # the same text, loaded: its loops close at the reference
+        residual = worst_loop_residual(mech, mech.q_reference)
+        enforce_checks([loop_residual_check(residual, 1)], args)
+        written = [
+            folder.write_text(URDF_NAME, urdf_text),
+            folder.write_text(LOOPS_NAME, loops_text),
+        ]
     for path in written:
         print(f"wrote {path}")
     return 0

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from ._args import number_arg
+from ._outputs import add_output_options
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -42,6 +44,7 @@ def add(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--port", type=int, default=None, help="web port of the live viewer (default 7000+)"
     )
+    add_output_options(p, force=False)
     p.set_defaults(func=run)
 
 
@@ -74,15 +77,50 @@ def view_trajectory(args: argparse.Namespace) -> tuple[object, object, object, o
 
 
 def run(args: argparse.Namespace) -> int:
+    import contextlib
+    from pathlib import Path
+
+    from ..errors import ParameterError
+    from ..report.output_folder import OutputError, OutputFolder
+    from ..study.torques import MIN_SAMPLES
+    from ._outputs import in_range
+
+    if args.port is not None and args.port != 0 and not 1024 <= args.port <= 65535:
+        raise ParameterError(
+            f"--port {args.port} is not a port the viewer can listen on: give 1024–65535, "
+            "or 0 for any free port"
+        )
+    if args.html and args.port is not None:
+        raise ParameterError("--port is for the live viewer; --html writes a page instead")
+    in_range(args.samples, "--samples", MIN_SAMPLES, 2000, "samples per cycle")
+    in_range(args.stiffness, "--stiffness", 0.0, 200.0, "N/mm")
+    with contextlib.ExitStack() as stack:
+        folder = None
+        if args.html:
+            html = Path(args.html)
+            if html.is_dir() or args.html.endswith(("/", "\\")):
+                raise OutputError(
+                    f"--html {html}: is a folder: give a file name, e.g. {html / 'leg.html'}"
+                )
+            folder = stack.enter_context(
+                OutputFolder(html.parent, "view", force=args.force, flag="--html")
+            )
+            folder.check_free(html.name)
+        return _show(args, folder)
+
+
+def _show(args: argparse.Namespace, folder: Any) -> int:
     from pathlib import Path
 
     import numpy as np
 
-    from ..view.animation import LegAnimation, OutputExistsError
+    from ..mechanism.closure import worst_loop_residual
+    from ..selfcheck import loop_residual_check
+    from ..view.animation import LegAnimation
+    from ._outputs import enforce_checks
 
-    if args.html and Path(args.html).exists() and not args.force:
-        raise OutputExistsError(Path(args.html))  # before the work, not after
     mech, q, times_s, force, label = view_trajectory(args)
+    enforce_checks([loop_residual_check(worst_loop_residual(mech, q), len(q))], args)
     t = np.asarray(times_s, dtype=float)
     step = float(np.median(np.diff(t))) if t.size > 1 else 0.0
     k = mech.params.k_N_per_mm if args.stiffness is None else args.stiffness
@@ -99,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"motion: {label}, {anim.n_samples} samples over {anim.period_s:.3g} s")
     print(f"CS spring force (k = {k:g} N/mm): {f.min():+.1f} … {f.max():+.1f} N (+ = compression)")
     if args.html:
-        path = anim.write_html(args.html, overwrite=args.force)
+        path = folder.write_text(Path(args.html).name, anim.static_html())
         size_mb = path.stat().st_size / 1e6
         print(f"wrote {path} ({size_mb:.1f} MB; plays offline; {path.name}#frame=I stops at I)")
         return 0

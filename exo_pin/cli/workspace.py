@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
+
+from ._outputs import add_output_options
+
+BYTES_PER_POINT = 400
+"""Peak memory of the closed-form sweep per grid point (θ1 × θ2 × θ3) [bytes], measured ~330."""
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -10,30 +16,66 @@ def add(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--step-deg", type=float, default=1.0, help="grid step [deg] (default 1)")
     p.add_argument("--params", default=None, help="parameter TOML (default: the committed leg)")
     p.add_argument("--out", default="results", help="output folder (default results/)")
+    add_output_options(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     import json
     import time
-    from pathlib import Path
 
+    from ..errors import ParameterError
     from ..mechanism.params import DEFAULT_PARAMS_PATH, load_params
-    from ..mechanism.workspace import spring_workspace
+    from ..mechanism.workspace import STUDY_RANGES_DEG, spring_workspace
+    from ..report.output_folder import OutputFolder
     from ..report.plots import plot_workspace
 
+    narrowest = min(hi - lo for lo, hi in STUDY_RANGES_DEG)
+    step = args.step_deg
+    if not 0 < step <= narrowest / 2:
+        raise ParameterError(
+            f"--step-deg {step:g} deg is outside its range: above 0 and at most "
+            f"{narrowest / 2:g} deg (half the narrowest angle range, {narrowest:g} deg, so "
+            "that every angle has at least three grid values)"
+        )
+    points = 1
+    for lo, hi in STUDY_RANGES_DEG[:3]:
+        points *= int((hi - lo) / step + 1e-9) + 1
+    need = points * BYTES_PER_POINT
+    budget = _memory_budget_bytes()
+    if need > budget:
+        raise ParameterError(
+            f"--step-deg {step:g}: the grid holds {points:,} poses (θ1 × θ2 × θ3) and would "
+            f"need about {need / 1e9:.3g} GB of memory, more than the {budget / 1e9:.3g} GB "
+            "available here: use a coarser step (1 deg needs 0.27 GB)"
+        )
     params = load_params(args.params or DEFAULT_PARAMS_PATH)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    result = spring_workspace(params, args.step_deg)
-    dt = time.perf_counter() - t0
-    summary = result.summary()
-    summary["params_file"] = str(args.params or DEFAULT_PARAMS_PATH)
-    summary["sweep_time_s"] = dt
-    json_path = out / "workspace.json"
-    json_path.write_text(json.dumps(summary, indent=2) + "\n")
-    png = plot_workspace(result, out / "workspace.png")
+    with OutputFolder(args.out, "workspace", force=args.force) as folder:
+        folder.check_free("workspace.json", "workspace.png")
+        t0 = time.perf_counter()
+        result = spring_workspace(params, step)
+        dt = time.perf_counter() - t0
+        summary = result.summary()
+        summary["params_file"] = str(args.params or DEFAULT_PARAMS_PATH)
+        summary["sweep_time_s"] = dt
+        json_path = folder.write_text("workspace.json", json.dumps(summary, indent=2) + "\n")
+        png = folder.write_with("workspace.png", lambda tmp: plot_workspace(result, tmp))
+    _print(args, result, dt, json_path, png)
+    return 0
+
+
+def _memory_budget_bytes() -> int:
+    """Half the memory available now (Linux), else 4 GB."""
+    import os
+
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") // 2)
+    except (ValueError, OSError, AttributeError):
+        return 4 * 10**9
+
+
+def _print(args: argparse.Namespace, result: Any, dt: float, json_path: Any, png: Any) -> None:
+    """The printed report of the sweep."""
     print(
         f"spring deformation workspace, step {args.step_deg:g} deg, "
         f"{result.n_configurations:,} configurations in {dt:.2f} s"
@@ -55,4 +97,3 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"wrote {json_path}")
     print(f"wrote {png}")
-    return 0

@@ -72,6 +72,13 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
+def _same_bytes(path: Path, data: bytes) -> bool:
+    try:
+        return path.stat().st_size == len(data) and path.read_bytes() == data
+    except OSError:
+        return False
+
+
 def _pid_alive(pid: int) -> bool:
     if pid <= 0:
         return False
@@ -205,7 +212,7 @@ class OutputFolder:
             raise OutputError(f"{name!r} is not a file name exo-pin can write")
         return self.folder / name
 
-    def check_free(self, *names: str) -> None:
+    def check_free(self, *names: str, content: bytes | None = None) -> None:
         """Refuse now, before any work, if a file to be written is the user's.
 
         Raises:
@@ -221,6 +228,8 @@ class OutputFolder:
                 )
             if not path.exists() or self.force:
                 continue
+            if content is not None and _same_bytes(path, content):
+                continue  # replacing a file by the same bytes loses nothing
             record = self._manifest.get(name)
             if record is None:
                 raise OutputExistsError(
@@ -245,13 +254,16 @@ class OutputFolder:
             with tmp.open("wb") as fh:
                 fh.write(data)
 
-        return self.write_with(name, produce)
+        self.check_free(name, content=data)
+        return self.write_with(name, produce, checked=True)
 
     def write_text(self, name: str, text: str) -> Path:
         """Write ``text`` (UTF-8) atomically as ``name``; returns its path."""
         return self.write_bytes(name, text.encode("utf-8"))
 
-    def write_with(self, name: str, produce: Callable[[Path], object]) -> Path:
+    def write_with(
+        self, name: str, produce: Callable[[Path], object], *, checked: bool = False
+    ) -> Path:
         """Let ``produce(tmp_path)`` write the file at a temporary path, then rename it.
 
         The temporary name keeps ``name``'s suffix (matplotlib picks the format from it).
@@ -267,7 +279,8 @@ class OutputFolder:
                 f"{path}: this run would write it twice (two inputs with the same name?): "
                 "give the inputs distinct names or run them into separate folders"
             )
-        self.check_free(name)
+        if not checked:
+            self.check_free(name)
         suffix = "".join(Path(name).suffixes[-1:])
         tmp = self.folder / f".{Path(name).stem}.tmp-{os.getpid()}{suffix}"
         try:

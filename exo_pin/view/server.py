@@ -215,13 +215,18 @@ def serve_main(argv: Sequence[str]) -> None:
     parser.add_argument("--parent", type=int, default=None, help="exit when this process ends")
     args = parser.parse_args(list(argv))
 
+    bound: list[int] = []
+
     class LoopbackBridge(ZMQWebSocketBridge):  # type: ignore[misc]
         def make_app(self) -> Any:
             app = super().make_app()
             listen = app.listen
 
             def listen_loopback(port: int, **kwargs: Any) -> Any:
-                return listen(port, address=LOOPBACK, **kwargs)
+                server = listen(port, address=LOOPBACK, **kwargs)
+                for sock in getattr(server, "_sockets", {}).values():
+                    bound.append(int(sock.getsockname()[1]))  # the port really listened on
+                return server
 
             app.listen = listen_loopback
             return app
@@ -242,6 +247,11 @@ def serve_main(argv: Sequence[str]) -> None:
 
         PeriodicCallback(orphaned, 1000).start()
     print(f"zmq_url={bridge.zmq_url}", flush=True)
-    print(f"web_url={bridge.web_url}", flush=True)
+    web_url = str(bridge.web_url)
+    if bound:
+        import re
+
+        web_url = re.sub(r":\d+/", f":{bound[0]}/", web_url, count=1)
+    print(f"web_url={web_url}", flush=True)
     with contextlib.suppress(KeyboardInterrupt):
         bridge.run()
