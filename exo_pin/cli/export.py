@@ -30,8 +30,8 @@ def add(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from ..errors import ParameterError
-    from ..export.mjcf import ExportError, mechanism_to_mjcf
+    from ..errors import ExportError, ParameterError
+    from ..export.mjcf import mechanism_to_mjcf
     from ..mechanism.leg import load_leg
     from ..mechanism.model import load_mechanism
     from ..report.output_folder import OutputError, OutputFolder
