@@ -92,7 +92,7 @@ def test_grf_without_two_heel_strikes_inside_the_kinematics() -> None:
         cycle_from_grf(grf, "l", (0.0, 2.0), "walk.mot")
     assert str(info.value) == (
         f"{grf}: heel_strike_l: 1 heel strike(s) of foot l inside the kinematics of walk.mot "
-        "(0 s to 2 s; found 0.8033 s at 20 N): a cycle needs two"
+        "(0 s to 2 s; the GRF file's heel strikes: 0.8033 s at 20 N): a cycle needs two"
     )
 
 

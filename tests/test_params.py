@@ -38,15 +38,19 @@ def test_missing_parameter_is_named(tmp_path):
     text = DEFAULT_PARAMS_PATH.read_text().replace("l3_mm = 410.0", "")
     f = tmp_path / "p.toml"
     f.write_text(text)
-    with pytest.raises(ParameterError, match=r"p\.toml: missing parameter\(s\) \['l3_mm'\]"):
+    with pytest.raises(ParameterError, match=r"p\.toml: missing parameter\(s\) l3_mm$"):
         load_params(f)
 
 
 def test_negative_length_and_non_numeric_are_refused(tmp_path):
     f = tmp_path / "p.toml"
     f.write_text(DEFAULT_PARAMS_PATH.read_text().replace("l2_mm = 435.49", "l2_mm = -1.0"))
-    with pytest.raises(ParameterError, match="l2_mm must be > 0, however it is -1.0"):
+    with pytest.raises(
+        ParameterError, match="l2_mm = -1 mm is outside its plausible range 10–2000 mm$"
+    ):
         load_params(f)
+    with pytest.raises(ParameterError, match="l2_mm must be > 0, however it is -1.0"):
+        LegParams(l2_mm=-1.0)  # the dataclass keeps its own, looser guard
     f.write_text(DEFAULT_PARAMS_PATH.read_text().replace("k_N_per_mm = 2.0", 'k_N_per_mm = "two"'))
     with pytest.raises(ParameterError, match="k_N_per_mm must be a number, however it is 'two'"):
         load_params(f)

@@ -62,6 +62,14 @@ class CsvLayout:
             raise GaitFileError(
                 f"CSV units must be 'deg' or 'rad', however they are {self.units!r}"
             )
+        used: dict[str, str] = {}
+        for quantity, col in self.columns.items():
+            if col in used:
+                raise GaitFileError(
+                    f"--columns maps column '{col}' to both {used[col]} and {quantity}: each "
+                    "quantity needs its own column"
+                )
+            used[col] = quantity
         bad = sorted(set(self.flip) - set(QUANTITIES))
         if bad:
             raise GaitFileError(
@@ -92,6 +100,8 @@ def read_csv(
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError:
+        raise gait_error(path, "file", "not a text file (binary?): expected a CSV") from None
     except OSError as exc:
         raise gait_error(path, "file", f"cannot be read ({exc.strerror})") from exc
     raw_lines = text.splitlines()
@@ -107,6 +117,14 @@ def read_csv(
         raise gait_error(path, f"line {first + 2}", "no data rows after the header")
 
     def column(name: str, purpose: str) -> np.ndarray:
+        if names.count(name) > 1:
+            where = " and ".join(str(i + 1) for i, n in enumerate(names) if n == name)
+            raise gait_error(
+                path,
+                f"column '{name}'",
+                f"the header names {names.count(name)} columns '{name}' (columns {where}): "
+                "which one is meant is ambiguous; rename them so that each name is unique",
+            )
         if name not in names:
             raise gait_error(
                 path,

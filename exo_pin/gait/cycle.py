@@ -253,12 +253,16 @@ def cycle_from_grf(
     tol = 1e-9 * max(1.0, abs(last))
     inside = [t for t in events[key] if first - tol <= t <= last + tol]
     if len(inside) < 2:
+        found = (
+            f"the GRF file's heel strikes: {', '.join(f'{t:.4f}' for t in events[key])} s"
+            if events[key]
+            else "the GRF file has none"
+        )
         raise gait_error(
             grf_path,
             key,
             f"{len(inside)} heel strike(s) of foot {side} inside the kinematics of {source} "
-            f"({first:g} s to {last:g} s; found {', '.join(f'{t:.4f}' for t in events[key])}"
-            f" s at {threshold_n:g} N): a cycle needs two",
+            f"({first:g} s to {last:g} s; {found} at {threshold_n:g} N): a cycle needs two",
         )
     method = f"{side} heel strikes from {Path(grf_path).name}, vertical force ≥ {threshold_n:g} N"
     return cycle_from_heel_strikes(

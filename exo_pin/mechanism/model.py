@@ -110,9 +110,19 @@ class Mechanism:
 def _read_loops(loops_path: Path, text: str | None = None) -> dict[str, Any]:
     if text is None:
         try:
-            text = loops_path.read_text()
+            text = loops_path.read_text(encoding="utf-8")
         except FileNotFoundError:
             raise ModelFileError(loops_path, "file", "loop declaration not found") from None
+        except IsADirectoryError:
+            raise ModelFileError(
+                loops_path, "file", "is a folder: give the .loops.json file"
+            ) from None
+        except UnicodeDecodeError:
+            raise ModelFileError(
+                loops_path, "file", "not a text file (binary?): expected a .loops.json"
+            ) from None
+        except OSError as exc:
+            raise ModelFileError(loops_path, "file", f"cannot be read ({exc.strerror})") from None
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -133,9 +143,17 @@ def _build_model(urdf_path: Path | None, urdf_text: str | None, label: Path | st
     if urdf_text is None:
         assert urdf_path is not None
         try:
-            urdf_text = urdf_path.read_text()
+            urdf_text = urdf_path.read_text(encoding="utf-8")
         except FileNotFoundError:
             raise ModelFileError(urdf_path, "file", "URDF not found") from None
+        except IsADirectoryError:
+            raise ModelFileError(urdf_path, "file", "is a folder: give the .urdf file") from None
+        except UnicodeDecodeError:
+            raise ModelFileError(
+                urdf_path, "file", "not a text file (binary?): expected a URDF"
+            ) from None
+        except OSError as exc:
+            raise ModelFileError(urdf_path, "file", f"cannot be read ({exc.strerror})") from None
     try:
         ET.fromstring(urdf_text)
     except ET.ParseError as exc:

@@ -125,25 +125,48 @@ def load_params(path: str | Path = DEFAULT_PARAMS_PATH) -> LegParams:
         ParameterError: the file is missing, malformed, lacks a parameter, has an unknown one or
             a value out of range; the message names the file and the key.
     """
+    from .param_ranges import check_plausible, section_of
+
     path = Path(path)
+    if path.is_dir():
+        raise ParameterError(f"{path}: is a folder; --params takes a parameter TOML file")
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ParameterError(f"{path}: parameter file not found") from None
+    except UnicodeDecodeError:
+        raise ParameterError(
+            f"{path}: not a text file (binary?); --params takes a parameter TOML file"
+        ) from None
+    except OSError as exc:
+        raise ParameterError(f"{path}: cannot be read ({exc.strerror or exc})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{path}: not valid TOML: {exc}") from None
     flat: dict[str, float] = {}
-    for section, values in data.items():
-        if section not in _SECTIONS or not isinstance(values, dict):
-            raise ParameterError(f"{path}: unknown section [{section}]; expected {list(_SECTIONS)}")
-        flat.update(values)
     known = set(LegParams.names())
+    for section, values in data.items():
+        if not isinstance(values, dict):
+            where = f"[{section_of(section)}]" if section in known else f"one of {list(_SECTIONS)}"
+            raise ParameterError(
+                f"{path}: {section} = {values!r} stands outside any section; it belongs in {where}"
+            )
+        if section not in _SECTIONS:
+            raise ParameterError(f"{path}: unknown section [{section}]; expected {list(_SECTIONS)}")
+        for name in values:
+            if name in known and section_of(name) != section:
+                raise ParameterError(
+                    f"{path}: {name} is in [{section}] but belongs in [{section_of(name)}]"
+                )
+            if name in flat:
+                raise ParameterError(f"{path}: {name} is given twice")
+        flat.update(values)
+    check_plausible(path, {n: v for n, v in flat.items() if n in known})
     unknown = sorted(set(flat) - known)
     if unknown:
-        raise ParameterError(f"{path}: unknown parameter(s) {unknown}")
+        raise ParameterError(f"{path}: unknown parameter(s) {', '.join(unknown)}")
     missing = [n for n in LegParams.names() if n not in flat]
     if missing:
-        raise ParameterError(f"{path}: missing parameter(s) {missing}")
+        raise ParameterError(f"{path}: missing parameter(s) {', '.join(missing)}")
     try:
         return LegParams(**flat)
     except ParameterError as exc:

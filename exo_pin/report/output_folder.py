@@ -34,8 +34,8 @@ __all__ = [
     "LOCK_NAME",
     "MANIFEST_NAME",
     "FolderLockedError",
+    "OutputConflictError",
     "OutputError",
-    "OutputExistsError",
     "OutputFolder",
     "WrittenFile",
 ]
@@ -48,7 +48,7 @@ class OutputError(ExoPinError):
     """An output file or folder cannot be written (permission, full disk, not a folder)."""
 
 
-class OutputExistsError(OutputError, FileExistsError):
+class OutputConflictError(OutputError, FileExistsError):
     """A file exo-pin would replace was not written by exo-pin (or changed since)."""
 
 
@@ -216,13 +216,13 @@ class OutputFolder:
         """Refuse now, before any work, if a file to be written is the user's.
 
         Raises:
-            OutputExistsError: ``name`` exists, is not exo-pin's (or changed since exo-pin
+            OutputConflictError: ``name`` exists, is not exo-pin's (or changed since exo-pin
                 wrote it) and ``force`` is false; or it is a folder.
         """
         for name in names:
             path = self.target(name)
             if path.is_dir():
-                raise OutputExistsError(
+                raise OutputConflictError(
                     f"{path}: is a folder; exo-pin writes a file of that name here: "
                     "move the folder or choose another " + self.flag
                 )
@@ -232,7 +232,7 @@ class OutputFolder:
                 continue  # replacing a file by the same bytes loses nothing
             record = self._manifest.get(name)
             if record is None:
-                raise OutputExistsError(
+                raise OutputConflictError(
                     f"{path}: exists and was not written by exo-pin: move it, choose another "
                     f"{self.flag}, or pass --force to replace it"
                 )
@@ -241,7 +241,7 @@ class OutputFolder:
             except OSError:
                 same = False
             if not same:
-                raise OutputExistsError(
+                raise OutputConflictError(
                     f"{path}: changed since exo-pin wrote it: move it, choose another "
                     f"{self.flag}, or pass --force to replace it"
                 )
@@ -269,13 +269,13 @@ class OutputFolder:
         The temporary name keeps ``name``'s suffix (matplotlib picks the format from it).
 
         Raises:
-            OutputExistsError: see :meth:`check_free`; or ``name`` was already written by
+            OutputConflictError: see :meth:`check_free`; or ``name`` was already written by
                 this run (two inputs would overwrite each other's outputs).
             OutputError: the disk is full, the folder is not writable, …
         """
         path = self.target(name)
         if any(w.path == path for w in self.written):
-            raise OutputExistsError(
+            raise OutputConflictError(
                 f"{path}: this run would write it twice (two inputs with the same name?): "
                 "give the inputs distinct names or run them into separate folders"
             )
