@@ -284,7 +284,9 @@ def whole_file_cycle(
         method: how the stride time was chosen (recorded).
         events_cycle: events as cycle fractions (e.g. from a ``.gcd``), scaled to seconds.
     """
-    events: dict[str, tuple[float, ...]] = {f"heel_strike_{side}": (0.0, period_s)}
+    events: dict[str, tuple[float, ...]] = {}
+    if not any(0.0 in v for k, v in (events_cycle or {}).items() if k.startswith("heel_strike")):
+        events[f"heel_strike_{side}"] = (0.0, period_s)  # the file does not say: assumed
     for name, fractions in (events_cycle or {}).items():
         events[name] = tuple(f * period_s for f in fractions)
     return GaitCycle(0.0, period_s, side, method, events)

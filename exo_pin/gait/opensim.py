@@ -336,6 +336,7 @@ def read_opensim(
                 table.path, q, columns[q], angles[q], raw[q], table.lines, f"inDegrees={units}"
             )
     check_knee_excursion(table.path, columns["knee"], angles["knee"], in_deg)
+    events = _cycle_start_events(table, conv, side, time, assumptions) if is_cycle else None
     return MeasuredGait(
         source=str(table.path),
         side=side,
@@ -344,7 +345,41 @@ def read_opensim(
         angles_rad=angles,
         columns=columns,
         assumptions=tuple(assumptions),
+        events_cycle=events or {},
     )
+
+
+def _cycle_start_events(
+    table: OpenSimTable,
+    conv: OpenSimConvention,
+    side: str,
+    fraction: np.ndarray,
+    assumptions: list[str],
+) -> dict[str, tuple[float, ...]] | None:
+    """Which foot strikes at 0 % of a normalised cycle, from both hips (None: one side only).
+
+    At a heel strike the striking leg's hip is the more flexed; the other foot's heel strike
+    is where the other hip's curve best matches the first one, shifted (circular
+    cross-correlation over the cycle).
+    """
+    cols = {s: conv.column("hip", s) for s in ("r", "l")}
+    if not all(table.has(c) for c in cols.values()):
+        return None
+    hips = {s: table.column(c, "hip flexion") for s, c in cols.items()}
+    starts = max(("r", "l"), key=lambda s: float(hips[s][0]))
+    other = "l" if starts == "r" else "r"
+    grid = np.linspace(0.0, 1.0, 200, endpoint=False)
+    a = np.interp(grid, fraction, hips[starts]) - np.mean(hips[starts])
+    b = np.interp(grid, fraction, hips[other]) - np.mean(hips[other])
+    corr = [float(np.dot(a, np.roll(b, -k))) for k in range(grid.size)]
+    shift = float(grid[int(np.argmax(corr))])
+    if starts != side:
+        assumptions.append(
+            f"the cycle starts at the {starts} heel strike ({cols[starts]} is the more flexed "
+            f"at 0 %); the {side} heel strike is at about {shift:.0%} of it (hip curves "
+            "matched); the figures' 0 % is the file's"
+        )
+    return {f"heel_strike_{starts}": (0.0, 1.0), f"heel_strike_{other}": (shift,)}
 
 
 def _sign_rule_text(conv: OpenSimConvention, side: str, angles: Mapping[str, object]) -> str:
