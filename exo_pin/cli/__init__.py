@@ -44,7 +44,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``exo-pin`` console script."""
     from ._guard import run_guarded
 
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except KeyboardInterrupt:
+        print("exo-pin: interrupted: stopped on request (Ctrl-C)", file=sys.stderr)
+        return 130
     return run_guarded(args.command, lambda: _run(args))
 
 
@@ -52,6 +56,10 @@ def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.func(args) or 0)
     except ExoPinError as exc:
+        from ._guard import was_interrupted
+
+        if was_interrupted():  # a solver turned Ctrl-C into its own failure
+            raise KeyboardInterrupt from None
         print(f"exo-pin {args.command}: error: {exc}", file=sys.stderr)
         log = getattr(exc, "log", "")
         if log:

@@ -17,7 +17,13 @@ from collections.abc import Callable, Iterator
 from types import FrameType
 from typing import TextIO
 
-__all__ = ["INTERNAL_ERROR_EXIT", "INTERRUPTED_EXIT", "USER_ERROR_EXIT", "run_guarded"]
+__all__ = [
+    "INTERNAL_ERROR_EXIT",
+    "INTERRUPTED_EXIT",
+    "USER_ERROR_EXIT",
+    "run_guarded",
+    "was_interrupted",
+]
 
 USER_ERROR_EXIT = 2
 INTERNAL_ERROR_EXIT = 70
@@ -60,22 +66,39 @@ class _PipeSafe:
         return getattr(self.inner, name)
 
 
+_interrupted = False
+
+
+def was_interrupted() -> bool:
+    """Whether Ctrl-C (or SIGTERM) arrived during this run, even if a library swallowed it.
+
+    CasADi turns the KeyboardInterrupt raised inside IPOPT into its own exception (a
+    RuntimeError, or an optimisation failure); the flag lets the run still end as interrupted.
+    """
+    return _interrupted
+
+
 @contextlib.contextmanager
-def _terminate_as_interrupt() -> Iterator[None]:
-    """SIGTERM raises KeyboardInterrupt like Ctrl-C (main thread only)."""
+def _interrupts() -> Iterator[None]:
+    """SIGINT and SIGTERM raise KeyboardInterrupt and set the flag (main thread only)."""
+    global _interrupted
+    _interrupted = False
 
     def handler(signum: int, frame: FrameType | None) -> None:
+        global _interrupted
+        _interrupted = True
         raise KeyboardInterrupt
 
     try:
-        previous = signal.signal(signal.SIGTERM, handler)
+        previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
     except ValueError:  # not the main thread
         yield
         return
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for s, h in previous.items():
+            signal.signal(s, h)
 
 
 def _say(command: str, kind: str, text: str) -> None:
@@ -87,8 +110,11 @@ def run_guarded(command: str, work: Callable[[], int]) -> int:
     out = _PipeSafe(sys.stdout)  # type: ignore[arg-type]
     sys.stdout = out  # type: ignore[assignment]
     try:
-        with _terminate_as_interrupt():
-            return work()
+        with _interrupts():
+            code = work()
+        if was_interrupted() and code != 0:
+            raise KeyboardInterrupt
+        return code
     except KeyboardInterrupt:
         _say(
             command,
@@ -113,6 +139,14 @@ def run_guarded(command: str, work: Callable[[], int]) -> int:
         )
         return USER_ERROR_EXIT
     except Exception as exc:
+        if was_interrupted():
+            _say(
+                command,
+                "interrupted",
+                "stopped on request (Ctrl-C); files already written "
+                "are complete, none is half-written",
+            )
+            return INTERRUPTED_EXIT
         if os.environ.get(TRACEBACK_ENV):
             raise
         text = " ".join(str(exc).split()) or "(no message)"

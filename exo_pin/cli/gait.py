@@ -127,6 +127,11 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f"--order {args.order} is outside its range 0–30")
     if not 1 <= args.max_order <= 30:
         raise ParameterError(f"--max-order {args.max_order} is outside its range 1–30")
+    if not 0 < args.threshold_n <= 2000:
+        raise ParameterError(
+            f"--threshold-n {args.threshold_n:g} N is outside its plausible range: above 0 and "
+            "at most 2000 N (a foot contact of a walking adult)"
+        )
     stems = _unique_stems(files)
     outputs = [f"{st}{suffix}" for st in stems for suffix in _SUFFIXES]
     with OutputFolder(args.out, "gait", force=args.force) as folder:
@@ -154,10 +159,11 @@ def _unique_stems(files: list[Path]) -> list[str]:
     for f in files:
         stem = f.stem
         if stems.count(stem) > 1:
-            stem = f"{f.stem}_{f.suffix[1:]}" if f.suffix else f.stem
             same = [g for g in files if g.stem == f.stem and g.suffix == f.suffix]
             if len(same) > 1:
-                stem = f"{f.parent.name or 'here'}_{stem}"
+                stem = f"{f.parent.name or 'here'}_{f.stem}"  # a/walk.mot, b/walk.mot
+            elif f.suffix:
+                stem = f"{f.stem}_{f.suffix[1:]}"  # walk.mot, walk.csv
         out.append(stem)
     if len(set(out)) != len(out):
         dup = sorted({s for s in out if out.count(s) > 1})

@@ -201,7 +201,7 @@ def default_gait_path() -> Path:
 def _checked_stride(stride_time_s: float) -> float:
     value = float(stride_time_s)
     if not math.isfinite(value) or value <= 0:
-        raise ParameterError(f"stride_time_s must be a positive time [s], however it is {value}")
+        raise ParameterError(f"--stride-time must be a positive time [s], however it is {value:g}")
     return value
 
 

@@ -166,7 +166,7 @@ class OutputFolder:
                 except OSError:
                     other = []
                 pid = int(other[0]) if other and other[0].isdigit() else -1
-                if _pid_alive(pid) and pid != os.getpid():
+                if _pid_alive(pid):
                     raise FolderLockedError(
                         f"{self.flag} {self.folder}: another run is writing there "
                         f"({' '.join(other[1:]) or 'exo-pin'}, process {pid}): wait for it to "

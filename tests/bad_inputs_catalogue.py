@@ -1,0 +1,890 @@
+"""The catalogue of bad and odd inputs to every ``exo-pin`` subcommand (see test_bad_inputs.py).
+
+Each :class:`Case` is a command line (``{tmp}`` stands for a fresh folder holding the inputs
+its ``setup`` wrote), the exit status it must give and the words its message must contain.
+:func:`classify` sorts one outcome as ``clear`` (the right status and words), ``handled`` (an
+odd input that must succeed, and did), ``unclear`` (refused, but not with the expected words
+or status), ``traceback`` (a Python traceback or an internal error) or ``silent`` (a result
+where a refusal was expected). The module imports nothing of exo-pin at import time, so it can
+also be run against another checkout to count the outcomes there.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
+
+
+@dataclass(frozen=True)
+class Case:
+    """One bad (or odd) input and what ``exo-pin`` must answer."""
+
+    id: str
+    argv: tuple[str, ...]
+    code: int
+    words: tuple[str, ...] = ()
+    setup: Callable[[Path], None] | None = None
+    writes: tuple[str, ...] = field(default=())  # files an accepted run may create (under tmp)
+
+    def resolved(self, tmp: Path) -> list[str]:
+        return [a.replace("{tmp}", str(tmp)) for a in self.argv]
+
+
+# --- input files ----------------------------------------------------------------------------
+
+
+def _normal_cycle() -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The normative cycle (gaitutils' normal.gcd) as fraction 0…1 and angles [deg]."""
+    from exo_pin.gait.gcd import read_gcd
+    from exo_pin.gait.trial import default_gait_path
+
+    m = read_gcd(default_gait_path(), "r")
+    return np.asarray(m.time, dtype=float), {
+        q: np.degrees(np.asarray(v, dtype=float)) for q, v in m.angles_rad.items()
+    }
+
+
+def write_csv(path: Path, time: np.ndarray, cols: dict[str, np.ndarray], names=None) -> None:
+    names = names or ["time", *cols]
+    rows = [",".join(names)]
+    data = np.column_stack([time, *cols.values()])
+    rows += [",".join("nan" if math.isnan(v) else f"{v:.9g}" for v in r) for r in data]
+    path.write_text("\n".join(rows) + "\n")
+
+
+CSV_COLUMNS = "hip=hip,knee=knee,ankle=ankle,pelvis=pelvis"
+
+
+def csv_cycle(name: str = "walk.csv", transform=None) -> Callable[[Path], None]:
+    """Write the normative cycle as CSV (``transform(t, cols) -> (t, cols)`` perturbs it)."""
+
+    def setup(tmp: Path) -> None:
+        t, cols = _normal_cycle()
+        if transform is not None:
+            t, cols = transform(t, cols)
+        write_csv(tmp / name, t, cols)
+
+    return setup
+
+
+def _three_cycles(t, cols):
+    n = t.size
+    t3 = np.linspace(0.0, 1.0, 3 * (n - 1) + 1)
+    return t3, {q: np.concatenate([v[:-1]] * 3 + [v[-1:]]) for q, v in cols.items()}
+
+
+def _half_cycle(t, cols):
+    h = t.size // 2 + 1
+    return np.linspace(0.0, 1.0, h), {q: v[:h] for q, v in cols.items()}
+
+
+def _three_rows(t, cols):
+    idx = [0, int(0.4 * t.size), int(0.7 * t.size)]
+    return t[idx], {q: v[idx] for q, v in cols.items()}
+
+
+def _scaled_time(factor: float):
+    def f(t, cols):
+        return t * factor, cols
+
+    return f
+
+
+def _frames(t, cols):
+    return np.arange(t.size, dtype=float), cols
+
+
+def _nan(t, cols):
+    cols = {q: v.copy() for q, v in cols.items()}
+    cols["knee"][7] = math.nan
+    return t, cols
+
+
+def _radians(t, cols):
+    return t, {q: np.radians(v) for q, v in cols.items()}
+
+
+def write_mot(path: Path, time: np.ndarray, cols: dict[str, np.ndarray]) -> None:
+    """An OpenSim coordinates file (gait10dof18musc names, knee negative in flexion)."""
+    header = ["time", "pelvis_tilt", "hip_flexion_r", "knee_angle_r", "ankle_angle_r"]
+    data = np.column_stack([time, -cols["pelvis"], cols["hip"], -cols["knee"], cols["ankle"]])
+    lines = [path.stem, "version=1", f"nRows={len(time)}", "nColumns=5", "inDegrees=yes"]
+    lines += ["endheader", "\t".join(header)]
+    lines += ["\t".join(f"{v:.8f}" for v in row) for row in data]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def mot_cycle(name: str = "walk.mot", transform=None) -> Callable[[Path], None]:
+    def setup(tmp: Path) -> None:
+        t, cols = _normal_cycle()
+        if transform is not None:
+            t, cols = transform(t, cols)
+        (tmp / name).parent.mkdir(parents=True, exist_ok=True)
+        write_mot(tmp / name, t, cols)
+
+    return setup
+
+
+def ms_walk(tmp: Path) -> None:
+    """tiny_walk.mot and its GRF with the time in milliseconds, as X_IK.mot + X_grf.mot."""
+    for src, dst in (("tiny_walk.mot", "walk_IK.mot"), ("tiny_grf.mot", "walk_grf.mot")):
+        lines = (FIXTURES / "gait" / src).read_text().splitlines()
+        end = next(i for i, s in enumerate(lines) if s.strip() == "endheader") + 2
+        out = lines[:end]
+        for row in lines[end:]:
+            cells = row.split()
+            if cells:
+                cells[0] = f"{float(cells[0]) * 1000:.6f}"
+                out.append("\t".join(cells))
+        (tmp / dst).write_text("\n".join(out) + "\n")
+
+
+def text(name: str, content: str | bytes) -> Callable[[Path], None]:
+    def setup(tmp: Path) -> None:
+        p = tmp / name
+        p.parent.mkdir(parents=True, exist_ok=True)
+        if isinstance(content, bytes):
+            p.write_bytes(content)
+        else:
+            p.write_text(content)
+
+    return setup
+
+
+def folder(name: str) -> Callable[[Path], None]:
+    return lambda tmp: (tmp / name).mkdir(parents=True, exist_ok=True)
+
+
+def both(*setups: Callable[[Path], None]) -> Callable[[Path], None]:
+    def setup(tmp: Path) -> None:
+        for s in setups:
+            s(tmp)
+
+    return setup
+
+
+def params(edit: Callable[[str], str], name: str = "p.toml") -> Callable[[Path], None]:
+    def setup(tmp: Path) -> None:
+        try:
+            from exo_pin.mechanism.params import DEFAULT_PARAMS_PATH
+        except ImportError:  # an older checkout's layout
+            from exo_pin.params import DEFAULT_PARAMS_PATH  # type: ignore[no-redef]
+
+        (tmp / name).write_text(edit(DEFAULT_PARAMS_PATH.read_text()))
+
+    return setup
+
+
+def sub(old: str, new: str) -> Callable[[str], str]:
+    def edit(s: str) -> str:
+        assert old in s, old
+        return s.replace(old, new, 1)
+
+    return edit
+
+
+def locked(tmp: Path) -> None:
+    """A folder another live exo-pin run holds (this test process's parent stands in)."""
+    (tmp / "out").mkdir()
+    (tmp / "out" / ".exo-pin.lock").write_text(f"{os.getppid()} exo-pin torques\n")
+
+
+BINARY = bytes(range(256)) * 4
+P = "{tmp}/p.toml"
+CSV = ("--columns", CSV_COLUMNS, "--time-kind", "cycle")
+
+
+def _c(id_, argv: str | tuple[str, ...], code: int, *words: str, setup=None, writes=()) -> Case:
+    args = tuple(argv.split()) if isinstance(argv, str) else argv
+    return Case(id_, args, code, tuple(words), setup, tuple(writes))
+
+
+CASES: list[Case] = [
+    # --- the command line itself ---------------------------------------------------------------
+    _c("no-command", "", 2, "required"),
+    _c("unknown-command", "frobnicate", 2, "invalid choice"),
+    # --- torques -------------------------------------------------------------------------------
+    _c("torques-k-text", "torques --stiffness abc --out {tmp}/o", 2, "expected a number in N/mm"),
+    _c("torques-k-nan", "torques --stiffness nan --out {tmp}/o", 2, "finite"),
+    _c("torques-k-negative", "torques --stiffness -1 --out {tmp}/o", 2, "--stiffness -1", "0–200"),
+    _c("torques-k-N-per-m", "torques --stiffness 2000 --out {tmp}/o", 2, "--stiffness", "0–200"),
+    _c("torques-preload-huge", "torques --preload 1e6 --out {tmp}/o", 2, "--preload", "range"),
+    _c(
+        "torques-preload-over-Fmax",
+        "torques --preload 1500 --out {tmp}/o",
+        3,
+        "peak spring force",
+        "F_max_N",
+        "--accept-failed-checks",
+    ),
+    _c("torques-k-over-Fmax", "torques --stiffness 150 --out {tmp}/o", 3, "peak spring force"),
+    _c(
+        "torques-k-over-Fmax-accepted",
+        "torques --stiffness 150 --out {tmp}/o --accept-failed-checks",
+        0,
+        writes=("o",),
+    ),
+    _c("torques-samples-3", "torques --samples 3 --out {tmp}/o", 2, "--samples 3", "20"),
+    _c("torques-samples-8", "torques --samples 8 --out {tmp}/o", 2, "--samples 8", "20"),
+    _c("torques-samples-text", "torques --samples many --out {tmp}/o", 2, "invalid int"),
+    _c("torques-side", "torques --side x --out {tmp}/o", 2, "invalid choice"),
+    _c("torques-gait-missing", "torques --gait {tmp}/nope.mot --out {tmp}/o", 2, "nope.mot"),
+    _c(
+        "torques-gait-folder",
+        "torques --gait {tmp}/d.mot --out {tmp}/o",
+        2,
+        "d.mot",
+        setup=folder("d.mot"),
+    ),
+    _c(
+        "torques-gait-binary",
+        "torques --gait {tmp}/b.mot --out {tmp}/o",
+        2,
+        "b.mot",
+        setup=text("b.mot", BINARY),
+    ),
+    _c(
+        "torques-gait-empty",
+        "torques --gait {tmp}/e.mot --out {tmp}/o",
+        2,
+        "e.mot",
+        setup=text("e.mot", ""),
+    ),
+    _c(
+        "torques-gait-extension",
+        "torques --gait {tmp}/g.xyz --out {tmp}/o",
+        2,
+        "g.xyz",
+        setup=text("g.xyz", "1,2\n"),
+    ),
+    _c(
+        "torques-gait-ms",
+        "torques --gait {tmp}/walk_IK.mot --out {tmp}/o",
+        2,
+        "milliseconds",
+        "0.6–2.5 s",
+        setup=ms_walk,
+    ),
+    _c(
+        "torques-gait-three-cycles",
+        "torques --gait {tmp}/walk.mot --out {tmp}/o",
+        3,
+        "3 repeated cycles",
+        setup=mot_cycle(transform=_three_cycles),
+    ),
+    _c(
+        "torques-gait-half-cycle",
+        "torques --gait {tmp}/walk.mot --out {tmp}/o",
+        3,
+        "cycle ends join",
+        setup=mot_cycle(transform=_half_cycle),
+    ),
+    _c(
+        "torques-gait-valid-mot",
+        "torques --gait {tmp}/walk.mot --out {tmp}/o",
+        0,
+        setup=mot_cycle(),
+        writes=("o",),
+    ),
+    _c("torques-params-missing", "torques --params {tmp}/nope.toml --out {tmp}/o", 2, "not found"),
+    _c(
+        "torques-params-folder",
+        "torques --params {tmp}/d.toml --out {tmp}/o",
+        2,
+        "is a folder",
+        setup=folder("d.toml"),
+    ),
+    _c(
+        "torques-params-binary",
+        f"torques --params {P} --out {{tmp}}/o",
+        2,
+        "not a text file",
+        setup=text("p.toml", BINARY),
+    ),
+    _c(
+        "torques-params-bad-toml",
+        f"torques --params {P} --out {{tmp}}/o",
+        2,
+        "not valid TOML",
+        setup=text("p.toml", "l1_mm = = 3\n"),
+    ),
+    _c(
+        "torques-params-metres",
+        f"torques --params {P} --out {{tmp}}/o",
+        2,
+        "l2_mm = 0.43549 mm",
+        "10–2000 mm",
+        "looks like metres",
+        setup=params(sub("l2_mm = 435.49", "l2_mm = 0.43549")),
+    ),
+    _c(
+        "torques-params-grams",
+        f"torques --params {P} --out {{tmp}}/o",
+        2,
+        "m3_kg",
+        "grams",
+        setup=params(sub("m3_kg = 8.0", "m3_kg = 8000.0")),
+    ),
+    _c(
+        "torques-params-wrong-section",
+        f"torques --params {P} --out {{tmp}}/o",
+        2,
+        "k_N_per_mm is in [mass] but belongs in [spring]",
+        setup=params(
+            lambda s: sub("k_N_per_mm = 2.0 ", "")(s).replace("[mass]", "[mass]\nk_N_per_mm = 2.0")
+        ),
+    ),
+    _c(
+        "torques-params-outside-section",
+        f"torques --params {P} --out {{tmp}}/o",
+        2,
+        "outside any section",
+        "[geometry]",
+        setup=params(lambda s: "l1_mm = 133.42\n" + s.replace("l1_mm = 133.42", "")),
+    ),
+    _c(
+        "torques-params-missing-key",
+        f"torques --params {P} --out {{tmp}}/o",
+        2,
+        "missing parameter(s) l3_mm",
+        setup=params(sub("l3_mm = 410.0", "")),
+    ),
+    _c(
+        "torques-params-unknown-key",
+        f"torques --params {P} --out {{tmp}}/o",
+        2,
+        "unknown parameter(s) l9_mm",
+        setup=params(sub("[geometry]", "[geometry]\nl9_mm = 3.0")),
+    ),
+    _c(
+        "torques-params-gravity",
+        f"torques --params {P} --out {{tmp}}/o",
+        2,
+        "g_m_s2 = 98.1",
+        "9.7–9.9",
+        setup=params(sub("g_m_s2 = 9.81", "g_m_s2 = 98.1")),
+    ),
+    _c(
+        "torques-params-F0-over-Fmax",
+        f"torques --params {P} --out {{tmp}}/o",
+        2,
+        "F0_N = 5000",
+        "F_max_N",
+        setup=params(
+            lambda s: s.replace("F0_N = 0.0", "F0_N = 5000.0").replace(
+                "F0_max_N = 200.0", "F0_max_N = 6000.0"
+            )
+        ),
+    ),
+    _c(
+        "torques-params-a5-outside-bounds",
+        f"torques --params {P} --out {{tmp}}/o",
+        2,
+        "a5_mm must lie in",
+        setup=params(sub("a5_mm = 60.0", "a5_mm = 500.0")),
+    ),
+    _c(
+        "torques-params-twice",
+        f"torques --params {P} --out {{tmp}}/o",
+        2,
+        "not valid TOML",
+        setup=params(sub("l1_mm = 133.42", "l1_mm = 133.42\nl1_mm = 133.42")),
+    ),
+    _c(
+        "torques-out-is-file",
+        "torques --out {tmp}/f",
+        2,
+        "--out",
+        "is an existing file",
+        setup=text("f", "mine"),
+    ),
+    _c(
+        "torques-out-under-file",
+        "torques --out {tmp}/f/sub",
+        2,
+        "--out",
+        "is a file, not a folder",
+        setup=text("f", "mine"),
+    ),
+    _c("torques-out-proc", "torques --out /proc/exo-pin-out", 2, "/proc/exo-pin-out"),
+    _c(
+        "torques-out-users-csv",
+        "torques --out {tmp}/o",
+        2,
+        "torques.csv",
+        "not written by exo-pin",
+        "--force",
+        setup=text("o/torques.csv", "my own table\n"),
+    ),
+    _c(
+        "torques-out-users-json",
+        "torques --out {tmp}/o",
+        2,
+        "summary.json",
+        "not written by exo-pin",
+        setup=text("o/summary.json", "{}\n"),
+    ),
+    _c(
+        "torques-out-folder-in-the-way",
+        "torques --out {tmp}/o",
+        2,
+        "torques.png",
+        "is a folder",
+        setup=folder("o/torques.png"),
+    ),
+    _c(
+        "torques-out-locked",
+        "torques --out {tmp}/out",
+        2,
+        "another run is writing there",
+        "process",
+        setup=locked,
+    ),
+    # --- gait ----------------------------------------------------------------------------------
+    _c("gait-missing", "gait {tmp}/nope.mot --out {tmp}/o", 2, "nope.mot"),
+    _c("gait-folder", "gait {tmp}/d.csv --out {tmp}/o", 2, "d.csv", setup=folder("d.csv")),
+    _c(
+        "gait-binary-csv",
+        ("gait", "{tmp}/b.csv", *CSV, "--out", "{tmp}/o"),
+        2,
+        "not a text file",
+        setup=text("b.csv", BINARY),
+    ),
+    _c(
+        "gait-csv-no-columns",
+        "gait {tmp}/walk.csv --out {tmp}/o",
+        2,
+        "walk.csv",
+        "--columns",
+        setup=csv_cycle(),
+    ),
+    _c(
+        "gait-columns-not-pairs",
+        "gait {tmp}/walk.csv --columns hip --out {tmp}/o",
+        2,
+        "name=column pairs",
+        setup=csv_cycle(),
+    ),
+    _c(
+        "gait-columns-unknown",
+        "gait {tmp}/walk.csv --columns foo=hip,hip=hip,knee=knee,ankle=ankle --out {tmp}/o",
+        2,
+        "unknown quantity 'foo'",
+        setup=csv_cycle(),
+    ),
+    _c(
+        "gait-columns-no-knee",
+        "gait {tmp}/walk.csv --columns hip=hip,ankle=ankle --out {tmp}/o",
+        2,
+        "no column for 'knee'",
+        setup=csv_cycle(),
+    ),
+    _c(
+        "gait-columns-one-for-two",
+        "gait {tmp}/walk.csv --columns hip=hip,knee=hip,ankle=ankle --out {tmp}/o",
+        2,
+        "maps column 'hip' to both hip and knee",
+        setup=csv_cycle(),
+    ),
+    _c(
+        "gait-csv-duplicate-header",
+        (
+            "gait",
+            "{tmp}/dup.csv",
+            "--columns",
+            "hip=hip,knee=knee,ankle=ankle",
+            "--time-kind",
+            "cycle",
+            "--out",
+            "{tmp}/o",
+        ),
+        2,
+        "columns 'knee'",
+        "ambiguous",
+        setup=lambda tmp: write_csv(
+            tmp / "dup.csv",
+            _normal_cycle()[0],
+            {q: _normal_cycle()[1][q] for q in ("hip", "knee", "pelvis", "ankle")},
+            names=["time", "hip", "knee", "knee", "ankle"],
+        ),
+    ),
+    _c(
+        "gait-csv-nan",
+        ("gait", "{tmp}/walk.csv", *CSV, "--out", "{tmp}/o"),
+        2,
+        "column 'knee'",
+        "finite number",
+        setup=csv_cycle(transform=_nan),
+    ),
+    _c(
+        "gait-csv-empty-cell",
+        "gait "
+        + str(FIXTURES / "gait" / "bad_empty_cell.csv")
+        + " --columns hip=hip,knee=knee,ankle=ankle --time-kind cycle --out {tmp}/o",
+        2,
+        "empty cell",
+    ),
+    _c(
+        "gait-csv-three-rows",
+        ("gait", "{tmp}/walk.csv", *CSV, "--out", "{tmp}/o"),
+        2,
+        "3 sample(s)",
+        "at least 20",
+        setup=csv_cycle(transform=_three_rows),
+    ),
+    _c(
+        "gait-csv-three-cycles",
+        ("gait", "{tmp}/walk.csv", *CSV, "--out", "{tmp}/o"),
+        3,
+        "3 repeated cycles",
+        "no result files were written",
+        setup=csv_cycle(transform=_three_cycles),
+    ),
+    _c(
+        "gait-csv-half-cycle",
+        ("gait", "{tmp}/walk.csv", *CSV, "--out", "{tmp}/o"),
+        3,
+        "cycle ends join (angle)",
+        setup=csv_cycle(transform=_half_cycle),
+    ),
+    _c(
+        "gait-csv-half-cycle-accepted",
+        ("gait", "{tmp}/walk.csv", *CSV, "--out", "{tmp}/o", "--accept-failed-checks"),
+        0,
+        setup=csv_cycle(transform=_half_cycle),
+        writes=("o",),
+    ),
+    _c(
+        "gait-csv-ms",
+        (
+            "gait",
+            "{tmp}/walk.csv",
+            "--columns",
+            CSV_COLUMNS,
+            "--time-kind",
+            "seconds",
+            "--heel-strikes",
+            "0",
+            "1175",
+            "--out",
+            "{tmp}/o",
+        ),
+        2,
+        "milliseconds",
+        setup=csv_cycle(transform=_scaled_time(1175.0)),
+    ),
+    _c(
+        "gait-csv-frames",
+        (
+            "gait",
+            "{tmp}/walk.csv",
+            "--columns",
+            CSV_COLUMNS,
+            "--time-kind",
+            "seconds",
+            "--heel-strikes",
+            "0",
+            "50",
+            "--out",
+            "{tmp}/o",
+        ),
+        2,
+        "frame count",
+        setup=csv_cycle(transform=_frames),
+    ),
+    _c(
+        "gait-stride-1100",
+        ("gait", "{tmp}/walk.csv", *CSV, "--stride-time", "1100", "--out", "{tmp}/o"),
+        2,
+        "stride time 1100 s",
+        "0.6–2.5 s",
+        setup=csv_cycle(),
+    ),
+    _c(
+        "gait-stride-82ms",
+        ("gait", "{tmp}/walk.csv", *CSV, "--stride-time", "0.082", "--out", "{tmp}/o"),
+        2,
+        "0.082",
+        "too short",
+        setup=csv_cycle(),
+    ),
+    _c(
+        "gait-stride-negative",
+        ("gait", "{tmp}/walk.csv", *CSV, "--stride-time", "-1", "--out", "{tmp}/o"),
+        2,
+        "--stride-time must be a positive time",
+        setup=csv_cycle(),
+    ),
+    _c(
+        "gait-units-rad-as-deg",
+        ("gait", "{tmp}/walk.csv", *CSV, "--out", "{tmp}/o"),
+        2,
+        "walk.csv",
+        "radians",
+        setup=csv_cycle(transform=_radians),
+    ),
+    _c(
+        "gait-fit-criterion-missed",
+        ("gait", "{tmp}/walk.csv", *CSV, "--rmse-target-deg", "0.01", "--out", "{tmp}/o"),
+        3,
+        "fit RMSE",
+        "--accept-failed-checks",
+        setup=csv_cycle(),
+    ),
+    _c(
+        "gait-order-1",
+        ("gait", "{tmp}/walk.csv", *CSV, "--order", "1", "--out", "{tmp}/o"),
+        3,
+        "fit RMSE",
+        setup=csv_cycle(),
+    ),
+    _c("gait-order-negative", "gait --order -1 --out {tmp}/o", 2, "--order -1"),
+    _c("gait-max-order-0", "gait --max-order 0 --out {tmp}/o", 2, "--max-order 0"),
+    _c("gait-r2-2", "gait --r2-min 2 --out {tmp}/o", 2, "--r2-min 2"),
+    _c("gait-rmse-0", "gait --rmse-target-deg 0 --out {tmp}/o", 2, "--rmse-target-deg 0"),
+    _c("gait-threshold-negative", "gait --threshold-n -5 --out {tmp}/o", 2, "--threshold-n"),
+    _c(
+        "gait-heel-strikes-on-cycle",
+        ("gait", "{tmp}/walk.csv", *CSV, "--heel-strikes", "0", "0.5", "--out", "{tmp}/o"),
+        2,
+        "normalised cycle",
+        setup=csv_cycle(),
+    ),
+    _c(
+        "gait-heel-strikes-outside",
+        (
+            "gait",
+            "{tmp}/walk.csv",
+            "--columns",
+            CSV_COLUMNS,
+            "--time-kind",
+            "seconds",
+            "--heel-strikes",
+            "0",
+            "9",
+            "--out",
+            "{tmp}/o",
+        ),
+        2,
+        "outside the file",
+        setup=csv_cycle(transform=_scaled_time(1.2)),
+    ),
+    _c(
+        "gait-seconds-no-events",
+        ("gait", "{tmp}/walk.csv", "--columns", CSV_COLUMNS, "--time-kind", "seconds"),
+        2,
+        "--heel-strikes T0 T1 or --grf FILE",
+        setup=csv_cycle(transform=_scaled_time(1.2)),
+    ),
+    _c(
+        "gait-grf-missing",
+        (
+            "gait",
+            "{tmp}/walk.csv",
+            "--columns",
+            CSV_COLUMNS,
+            "--time-kind",
+            "seconds",
+            "--grf",
+            "{tmp}/nope_grf.mot",
+            "--out",
+            "{tmp}/o",
+        ),
+        2,
+        "nope_grf.mot",
+        setup=csv_cycle(transform=_scaled_time(1.2)),
+    ),
+    _c(
+        "gait-two-files-grf",
+        "gait {tmp}/a.mot {tmp}/b.mot --grf {tmp}/g.mot --out {tmp}/o",
+        2,
+        "apply to a single FILE",
+    ),
+    _c(
+        "gait-time-column-missing",
+        ("gait", "{tmp}/walk.csv", *CSV, "--time-column", "t_s", "--out", "{tmp}/o"),
+        2,
+        "column 't_s'",
+        setup=csv_cycle(),
+    ),
+    _c(
+        "gait-flip-unknown",
+        ("gait", "{tmp}/walk.csv", *CSV, "--flip", "elbow", "--out", "{tmp}/o"),
+        2,
+        "unknown quantity 'elbow'",
+        setup=csv_cycle(),
+    ),
+    _c(
+        "gait-same-names-two-folders",
+        "gait {tmp}/a/walk.mot {tmp}/b/walk.mot --out {tmp}/o",
+        0,
+        setup=both(mot_cycle("a/walk.mot"), mot_cycle("b/walk.mot")),
+        writes=("o",),
+    ),
+    _c("gait-out-is-file", "gait --out {tmp}/f", 2, "is an existing file", setup=text("f", "x")),
+    _c(
+        "gait-out-users-file",
+        "gait --out {tmp}/o",
+        2,
+        "normal_fourier.csv",
+        "not written by exo-pin",
+        setup=text("o/normal_fourier.csv", "mine\n"),
+    ),
+    # --- optimise ------------------------------------------------------------------------------
+    _c(
+        "optimise-a5-bounds-without-a5",
+        "optimise --a5-bounds 30,90 --out {tmp}/o",
+        2,
+        "--a5-bounds",
+        "--vary",
+    ),
+    _c("optimise-vary-unknown", "optimise --vary k,foo --out {tmp}/o", 2, "--vary"),
+    _c("optimise-vary-no-k", "optimise --vary F0 --out {tmp}/o", 2, "must include the stiffness"),
+    _c("optimise-weights-two", "optimise --weights 1,2 --out {tmp}/o", 2, "--weights", "4"),
+    _c("optimise-weights-text", "optimise --weights a,b,c,d --out {tmp}/o", 2, "--weights"),
+    _c("optimise-weights-zero", "optimise --weights 0,0,0,0 --out {tmp}/o", 2, "not all be 0"),
+    _c("optimise-weights-negative", "optimise --weights=-1,1,1,1 --out {tmp}/o", 2, "≥ 0"),
+    _c("optimise-k-bounds-reversed", "optimise --k-bounds 5,1 --out {tmp}/o", 2, "lo must not"),
+    _c("optimise-k-bounds-text", "optimise --k-bounds x --out {tmp}/o", 2, "--k-bounds"),
+    _c("optimise-force-max-0", "optimise --force-max 0 --out {tmp}/o", 2, "--force-max 0"),
+    _c("optimise-samples-5", "optimise --samples 5 --out {tmp}/o", 2, "--samples 5"),
+    _c("optimise-out-is-file", "optimise --out {tmp}/f", 2, "existing file", setup=text("f", "")),
+    _c(
+        "optimise-out-users-json",
+        "optimise --out {tmp}/o",
+        2,
+        "optimise.json",
+        "not written by exo-pin",
+        setup=text("o/optimise.json", "{}"),
+    ),
+    # --- workspace -----------------------------------------------------------------------------
+    _c("workspace-step-0", "workspace --step-deg 0 --out {tmp}/o", 2, "--step-deg 0"),
+    _c("workspace-step-negative", "workspace --step-deg -1 --out {tmp}/o", 2, "--step-deg -1"),
+    _c("workspace-step-1000", "workspace --step-deg 1000 --out {tmp}/o", 2, "at most 20 deg"),
+    _c("workspace-step-nan", "workspace --step-deg nan --out {tmp}/o", 2, "--step-deg nan"),
+    _c("workspace-step-0.1", "workspace --step-deg 0.1 --out {tmp}/o", 2, "GB", "coarser"),
+    _c(
+        "workspace-params-binary",
+        f"workspace --params {P} --out {{tmp}}/o",
+        2,
+        "not a text file",
+        setup=text("p.toml", BINARY),
+    ),
+    _c("workspace-out-is-file", "workspace --out {tmp}/f", 2, "existing file", setup=text("f", "")),
+    # --- urdf ----------------------------------------------------------------------------------
+    _c(
+        "urdf-hand-written",
+        "urdf --out-dir {tmp}/u",
+        2,
+        "exo_leg.urdf",
+        "not written by exo-pin",
+        "--force",
+        setup=text("u/exo_leg.urdf", "<robot name='mine'/>\n"),
+    ),
+    _c(
+        "urdf-params-folder",
+        "urdf --params {tmp}/d.toml --out-dir {tmp}/u",
+        2,
+        "is a folder",
+        setup=folder("d.toml"),
+    ),
+    _c(
+        "urdf-params-metres",
+        f"urdf --params {P} --out-dir {{tmp}}/u",
+        2,
+        "l3_mm",
+        "metres",
+        setup=params(sub("l3_mm = 410.0", "l3_mm = 0.41")),
+    ),
+    _c("urdf-out-is-file", "urdf --out-dir {tmp}/f", 2, "--out-dir", setup=text("f", "")),
+    # --- export --------------------------------------------------------------------------------
+    _c(
+        "export-mjcf-folder-force",
+        "export --mjcf {tmp}/d --force",
+        2,
+        "is a folder",
+        setup=folder("d"),
+    ),
+    _c(
+        "export-mjcf-users-file",
+        "export --mjcf {tmp}/leg.xml",
+        2,
+        "leg.xml",
+        "not written by exo-pin",
+        setup=text("leg.xml", "<mujoco/>"),
+    ),
+    _c(
+        "export-urdf-binary",
+        "export --mjcf {tmp}/x.xml --urdf {tmp}/b.urdf --loops {tmp}/b.loops.json",
+        2,
+        "b.urdf",
+        "not a text file",
+        setup=both(text("b.urdf", BINARY), text("b.loops.json", "{}")),
+    ),
+    _c(
+        "export-urdf-folder",
+        "export --mjcf {tmp}/x.xml --urdf {tmp}/d.urdf --loops {tmp}/l.json",
+        2,
+        "is a folder",
+        setup=both(folder("d.urdf"), text("l.json", "{}")),
+    ),
+    _c(
+        "export-loops-folder",
+        f"export --mjcf {{tmp}}/x.xml --urdf {FIXTURES / 'fourbar.urdf'} --loops {{tmp}}/d",
+        2,
+        "is a folder",
+        setup=folder("d"),
+    ),
+    _c(
+        "export-loops-binary",
+        f"export --mjcf {{tmp}}/x.xml --urdf {FIXTURES / 'fourbar.urdf'} --loops {{tmp}}/b.json",
+        2,
+        "not a text file",
+        setup=text("b.json", BINARY),
+    ),
+    _c("export-loops-alone", "export --mjcf {tmp}/x.xml --loops {tmp}/l.json", 2, "--urdf"),
+    _c("export-urdf-missing", "export --mjcf {tmp}/x.xml --urdf {tmp}/no.urdf", 2, "not found"),
+    _c(
+        "export-mjcf-is-input",
+        f"export --mjcf {FIXTURES / 'fourbar.urdf'} --urdf {FIXTURES / 'fourbar.urdf'} --force",
+        2,
+        "is an input of the mechanism",
+    ),
+    # --- view ----------------------------------------------------------------------------------
+    _c("view-port-99999", "view --port 99999", 2, "--port 99999", "1024–65535"),
+    _c("view-port-negative", "view --port -1", 2, "--port -1"),
+    _c("view-port-80", "view --port 80", 2, "--port 80"),
+    _c("view-samples-3", "view --samples 3 --html {tmp}/v.html", 2, "--samples 3"),
+    _c("view-html-folder", "view --html {tmp}/d", 2, "is a folder", setup=folder("d")),
+    _c(
+        "view-html-users-file",
+        "view --html {tmp}/v.html",
+        2,
+        "v.html",
+        "not written by exo-pin",
+        setup=text("v.html", "<p>mine</p>"),
+    ),
+    _c("view-html-and-port", "view --html {tmp}/v.html --port 7001", 2, "--port", "--html"),
+    _c("view-stiffness-negative", "view --stiffness -3 --html {tmp}/v.html", 2, "--stiffness -3"),
+]
+
+
+def classify(case: Case, code: int, err: str, out: str) -> str:
+    """``clear`` / ``handled`` / ``unclear`` / ``traceback`` / ``silent`` (module docstring)."""
+    text = err + out
+    if "Traceback (most recent call last)" in text or "internal error" in text or code == 1:
+        return "traceback"
+    if case.code == 0:
+        return "handled" if code == 0 else "unclear"
+    if code == 0:
+        return "silent"
+    if code == case.code and all(w.lower() in err.lower() for w in case.words):
+        return "clear"
+    return "unclear"
