@@ -156,14 +156,19 @@ def cycle_checks(trial: GaitTrial, cycle: GaitCycle) -> list[Check]:
     for j in range(y_all.shape[1]):
         yj = y_all[:, j]
         p0, p1 = np.interp(ends, t_all, yj)
-        dy = np.gradient(yj, t_all)
+        dy = np.gradient(yj, t_all, edge_order=2) if t_all.size > 2 else np.gradient(yj, t_all)
         v0, v1 = np.interp(ends, t_all, dy)
         noise = _noise(y_in[:, j])
         span = float(np.ptp(y_in[:, j]))
         tol_p = CLOSURE_RANGE_FRACTION * span + 5.0 * noise + 0.5
         step = float(np.median(np.diff(t_in))) if t_in.size > 1 else 1.0
-        speed = float(np.max(np.abs(np.interp(t_in, t_all, dy))))
-        tol_v = VELOCITY_RANGE_FRACTION * speed + 5.0 * noise / step + 5.0
+        dv_in = np.interp(t_in, t_all, dy)
+        speed = float(np.max(np.abs(dv_in)))
+        # how much the velocity itself moves over one sample at each end: its uncertainty there
+        local = (
+            float(abs(dv_in[1] - dv_in[0]) + abs(dv_in[-1] - dv_in[-2])) if dv_in.size > 2 else 0
+        )
+        tol_v = VELOCITY_RANGE_FRACTION * speed + 5.0 * noise / step + 2.0 * local + 5.0
         if abs(p1 - p0) / tol_p > pos_ratio[0]:
             pos_ratio = (abs(p1 - p0) / tol_p, abs(p1 - p0), tol_p, j)
         if abs(v1 - v0) / tol_v > vel_ratio[0]:
