@@ -18,6 +18,7 @@ $(STAMP): pyproject.toml
 lint: setup
 	$(VENV)/bin/ruff check exo_pin tests bench
 	$(VENV)/bin/ruff format --check exo_pin tests bench
+	$(VENV)/bin/mypy
 
 format: setup
 	$(VENV)/bin/ruff format exo_pin tests bench
@@ -45,7 +46,7 @@ view: setup
 	$(VENV)/bin/exo-pin view
 
 urdf: setup
-	$(VENV)/bin/exo-pin urdf
+	$(VENV)/bin/exo-pin urdf --out urdf --force
 
 clean:
 	rm -rf results .pytest_cache

@@ -2,8 +2,7 @@
 
 A :class:`Check` compares one measured value with its limit (``value ≤ limit`` or
 ``value ≥ limit``). Every command prints its checks and records them in its summary; a run
-with a failed check exits with :data:`FAILED_CHECKS_EXIT` unless the user passes
-``--accept-failed-checks``.
+with a failed check exits with :data:`FAILED_CHECKS_EXIT` unless the user accepts it.
 
 The checks here:
 
@@ -24,12 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ExoPinError
-
 __all__ = [
     "FAILED_CHECKS_EXIT",
     "Check",
-    "ChecksFailedError",
     "at_least",
     "at_most",
     "checks_record",
@@ -104,25 +100,6 @@ class Check:
         }
 
 
-class ChecksFailedError(ExoPinError):
-    """A result failed one of its own self-checks (exit :data:`FAILED_CHECKS_EXIT`)."""
-
-    exit_code = FAILED_CHECKS_EXIT
-
-    def __init__(self, failed: Sequence[Check], wrote: bool = False) -> None:
-        self.failed = tuple(failed)
-        names = "; ".join(c.line().removeprefix("FAILED ") for c in self.failed)
-        then = (
-            "the files were written and record the failure"
-            if wrote
-            else "no result files were written"
-        )
-        super().__init__(
-            f"the result failed {len(self.failed)} self-check(s): {names}. {then}; pass "
-            "--accept-failed-checks to write and use it anyway"
-        )
-
-
 def at_most(name: str, value: float, limit: float, unit: str = "", **kw: str) -> Check:
     """A check that ``value ≤ limit``."""
     return Check(name, float(value), float(limit), "max", unit, **kw)
@@ -166,7 +143,7 @@ def spring_energy_check(stored_J: float, returned_J: float, n_samples: int) -> C
         "J",
         detail=f"stored {stored_J:.4g} J, returned {returned_J:.4g} J over {n_samples} samples; "
         f"limit {SPRING_ENERGY_REL_LIMIT:.0%} of the larger, at least {SPRING_ENERGY_ABS_J:g} J",
-        hint="too few samples for this gait: raise --samples",
+        hint="too few samples for this gait: use more samples per cycle",
     )
 
 
@@ -178,8 +155,8 @@ def spring_force_check(peak_force_N: float, f_max_N: float) -> Check:
         f_max_N,
         "N",
         detail="limit: F_max_N of the parameter file",
-        hint="the stiffness or preload is implausible for this spring: check --stiffness "
-        "(N/mm) and --preload (N)",
+        hint="the stiffness or preload is implausible for this spring: check the stiffness "
+        "(N/mm) and the preload (N)",
     )
 
 
@@ -192,7 +169,7 @@ def fit_checks(
 ) -> list[Check]:
     """Per joint, the fit's RMSE ≤ its target and R² ≥ its floor (R² only when ``r2_min > 0``)."""
     hint = (
-        "the Fourier series misses this gait: raise --max-order (gait) or check the file "
+        "the Fourier series misses this gait: allow a higher order or check the file "
         "is one clean gait cycle"
     )
     out: list[Check] = []

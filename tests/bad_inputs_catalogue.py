@@ -490,7 +490,7 @@ CASES: list[Case] = [
         "gait-columns-one-for-two",
         "gait {tmp}/walk.csv --columns hip=hip,knee=hip,ankle=ankle --out {tmp}/o",
         2,
-        "maps column 'hip' to both hip and knee",
+        "column 'hip' is mapped to both hip and knee",
         setup=csv_cycle(),
     ),
     _c(
@@ -619,7 +619,8 @@ CASES: list[Case] = [
         "gait-stride-negative",
         ("gait", "{tmp}/walk.csv", *CSV, "--stride-time", "-1", "--out", "{tmp}/o"),
         2,
-        "--stride-time must be a positive time",
+        "stride time must be a positive time",
+        "--stride-time",
         setup=csv_cycle(),
     ),
     _c(
@@ -745,7 +746,7 @@ CASES: list[Case] = [
         "--a5-bounds",
         "--vary",
     ),
-    _c("optimise-vary-unknown", "optimise --vary k,foo --out {tmp}/o", 2, "--vary"),
+    _c("optimise-vary-unknown", "optimise --vary k,foo --out {tmp}/o", 2, "k,foo"),
     _c("optimise-vary-no-k", "optimise --vary F0 --out {tmp}/o", 2, "must include the stiffness"),
     _c("optimise-weights-two", "optimise --weights 1,2 --out {tmp}/o", 2, "--weights", "4"),
     _c("optimise-weights-text", "optimise --weights a,b,c,d --out {tmp}/o", 2, "--weights"),
@@ -781,7 +782,7 @@ CASES: list[Case] = [
     # --- urdf ----------------------------------------------------------------------------------
     _c(
         "urdf-hand-written",
-        "urdf --out-dir {tmp}/u",
+        "urdf --out {tmp}/u",
         2,
         "exo_leg.urdf",
         "not written by exo-pin",
@@ -790,20 +791,20 @@ CASES: list[Case] = [
     ),
     _c(
         "urdf-params-folder",
-        "urdf --params {tmp}/d.toml --out-dir {tmp}/u",
+        "urdf --params {tmp}/d.toml --out {tmp}/u",
         2,
         "is a folder",
         setup=folder("d.toml"),
     ),
     _c(
         "urdf-params-metres",
-        f"urdf --params {P} --out-dir {{tmp}}/u",
+        f"urdf --params {P} --out {{tmp}}/u",
         2,
         "l3_mm",
         "metres",
         setup=params(sub("l3_mm = 410.0", "l3_mm = 0.41")),
     ),
-    _c("urdf-out-is-file", "urdf --out-dir {tmp}/f", 2, "--out-dir", setup=text("f", "")),
+    _c("urdf-out-is-file", "urdf --out {tmp}/f", 2, "--out", setup=text("f", "")),
     # --- export --------------------------------------------------------------------------------
     _c(
         "export-mjcf-folder-force",

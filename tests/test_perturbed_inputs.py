@@ -144,7 +144,7 @@ def test_perturbed_parameter_file(
 
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = _run(["urdf", "--params", str(tmp / "p.toml"), "--out-dir", str(tmp / "u")])
+        code = _run(["urdf", "--params", str(tmp / "p.toml"), "--out", str(tmp / "u")])
     _outcome_is_honest(code, err.getvalue(), out.getvalue(), None)
     if code == 2:
         assert name in err.getvalue() or "TOML" in err.getvalue(), err.getvalue()

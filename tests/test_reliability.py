@@ -110,7 +110,7 @@ def test_a_live_lock_refuses_and_a_stale_one_is_taken_over(tmp_path: Path) -> No
 def test_a_full_disk_keeps_the_previous_file_and_leaves_no_temporary(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(["urdf", "--out-dir", str(tmp_path)]) == 0
+    assert main(["urdf", "--out", str(tmp_path)]) == 0
     before = _hashes(tmp_path)
     capsys.readouterr()
 
@@ -118,10 +118,10 @@ def test_a_full_disk_keeps_the_previous_file_and_leaves_no_temporary(
         raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr("exo_pin.report.output_folder.os.fsync", full)
-    assert main(["urdf", "--out-dir", str(tmp_path)]) == 2
+    assert main(["urdf", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err == (
-        f"exo-pin urdf: error: --out-dir {tmp_path / 'exo_leg.urdf'}: cannot write: no space "
+        f"exo-pin urdf: error: --out {tmp_path / 'exo_leg.urdf'}: cannot write: no space "
         "left on the device: free some space or choose another folder\n"
     )
     assert _hashes(tmp_path) == before

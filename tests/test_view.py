@@ -225,9 +225,7 @@ def test_write_html_refuses_to_overwrite(demo: LegAnimation, tmp_path: Path) -> 
     target.write_text("keep me")
     with pytest.raises(OutputExistsError) as err:
         demo.write_html(target)
-    assert str(err.value) == (
-        f"{target} already exists; pass overwrite=True (exo-pin view: --force) to replace it"
-    )
+    assert str(err.value) == f"{target} already exists; pass overwrite=True to replace it"
     assert target.read_text() == "keep me"
 
 

@@ -18,13 +18,15 @@ __all__ = ["build_parser", "main"]
 
 _COMMANDS = (urdf, workspace, gait, torques, optimise, export, view)
 
-HINTS = {
-    "StrokeError": "the gait stretches or compresses the CS beyond its stroke: move the CS pin "
-    "(a5_mm in a copy of urdf/exo_leg.toml, passed with --params), or pass --no-stroke-check "
-    "to compute anyway and see where it happens",
-    "ClosureError": "the rear link cannot reach the knee for these angles: check the gait's "
-    "angle conventions (exo-pin gait FILE shows the mapping) or the leg's lengths",
+FLAGS = {
+    "check_stroke": ("no_stroke_check", "--no-stroke-check (computes anyway)"),
+    "heel_strikes": ("heel_strikes", "--heel-strikes T0 T1"),
+    "grf": ("grf", "--grf FILE"),
+    "csv_layout": ("columns", "--columns hip=COL,knee=COL,ankle=COL[,pelvis=COL]"),
+    "stride_time_s": ("stride_time", "--stride-time S"),
+    "n_samples": ("samples", "--samples N"),
 }
+"""Library option → (the command's argument, its flag): how the CLI names an error's options."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -65,7 +67,10 @@ def _run(args: argparse.Namespace) -> int:
         if log:
             tail = "\n".join(log.strip().splitlines()[-15:])
             print(f"  solver log (last lines):\n{tail}", file=sys.stderr)
-        hint = HINTS.get(type(exc).__name__)
-        if hint and args.command in ("torques", "optimise", "view"):
-            print(f"  hint: {hint}", file=sys.stderr)
+        if exc.hint:
+            print(f"  hint: {exc.hint}", file=sys.stderr)
+        flags = [FLAGS[o] for o in exc.options if o in FLAGS and hasattr(args, FLAGS[o][0])]
+        if flags:
+            shown = " or ".join(flag for _, flag in flags)
+            print(f"  on the command line: {shown}", file=sys.stderr)
         return int(getattr(exc, "exit_code", 2))

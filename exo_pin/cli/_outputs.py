@@ -9,7 +9,41 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from ..selfcheck import Check
 
-__all__ = ["add_output_options", "enforce_checks", "gait_checks", "in_range"]
+__all__ = [
+    "ChecksFailedError",
+    "add_output_options",
+    "enforce_checks",
+    "gait_checks",
+    "in_range",
+    "output_folder",
+]
+
+from ..errors import ExoPinError
+from ..selfcheck import FAILED_CHECKS_EXIT
+
+
+class ChecksFailedError(ExoPinError):
+    """A result failed one of its own self-checks (exit status 3); nothing was written."""
+
+    exit_code = FAILED_CHECKS_EXIT
+    hint = ""  # the message says what to do
+
+    def __init__(self, failed: Sequence[Check]) -> None:
+        self.failed = tuple(failed)
+        names = "; ".join(c.line().removeprefix("FAILED ") for c in self.failed)
+        super().__init__(
+            f"the result failed {len(self.failed)} self-check(s): {names}. No result files were "
+            "written; pass --accept-failed-checks to write and use it anyway"
+        )
+
+
+def output_folder(args: argparse.Namespace, folder: Any, flag: str = "--out") -> Any:
+    """The :class:`~exo_pin.report.output_folder.OutputFolder` of a run, in the CLI's words."""
+    from ..report.output_folder import OutputFolder
+
+    return OutputFolder(
+        folder, args.command, force=getattr(args, "force", False), flag=flag, force_flag="--force"
+    )
 
 
 def add_output_options(p: argparse.ArgumentParser, *, force: bool = True) -> None:
@@ -39,10 +73,8 @@ def gait_checks(
 
     target = DEFAULT_RMSE_TARGET_DEG if rmse_target_deg is None else rmse_target_deg
     floor = DEFAULT_R2_MIN if r2_min is None else r2_min
-    return [
-        *cycle_checks(gait.trial, gait.cycle),
-        *fit_checks(gait.fit.rmse_deg, gait.fit.r2, JOINT_LABELS, target, floor),
-    ]
+    cycle = [] if gait.trial is None else cycle_checks(gait.trial, gait.cycle)  # a fit record
+    return [*cycle, *fit_checks(gait.fit.rmse_deg, gait.fit.r2, JOINT_LABELS, target, floor)]
 
 
 def enforce_checks(checks: Sequence[Check], args: argparse.Namespace) -> None:
@@ -51,7 +83,7 @@ def enforce_checks(checks: Sequence[Check], args: argparse.Namespace) -> None:
     Raises:
         ChecksFailedError: a check failed and the user did not accept it (nothing written).
     """
-    from ..selfcheck import ChecksFailedError, format_checks
+    from ..selfcheck import format_checks
 
     print(format_checks(checks), flush=True)
     failed = [c for c in checks if not c.passed]

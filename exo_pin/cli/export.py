@@ -34,9 +34,9 @@ def run(args: argparse.Namespace) -> int:
     from ..export.mjcf import mechanism_to_mjcf
     from ..mechanism.leg import load_leg
     from ..mechanism.model import load_mechanism
-    from ..report.output_folder import OutputError, OutputFolder
+    from ..report.output_folder import OutputError
     from ..selfcheck import Check, at_most
-    from ._outputs import enforce_checks
+    from ._outputs import enforce_checks, output_folder
 
     if args.loops and not args.urdf:
         raise ParameterError("--loops needs --urdf (the default leg comes with its own loops)")
@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     inputs = [p for p in (mech.urdf_path, mech.loops_path) if p is not None]
     if any(target.resolve() == Path(p).resolve() for p in inputs):
         raise ExportError(f"--mjcf {target} is an input of the mechanism; choose another file name")
-    with OutputFolder(target.parent, "export", force=args.force, flag="--mjcf") as folder:
+    with output_folder(args, target.parent, "--mjcf") as folder:
         folder.check_free(target.name)
         text = mechanism_to_mjcf(mech)
         checks: list[Check] = []

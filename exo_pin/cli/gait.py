@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ._gait_args import add_gait_reading, read_options
 from ._outputs import add_output_options
 
 
@@ -21,22 +22,6 @@ def add(sub: argparse._SubParsersAction) -> None:
     p.add_argument("files", nargs="*", metavar="FILE", help="gait files (default: normal.gcd)")
     p.add_argument("--out", default="results", metavar="DIR", help="output folder (results)")
     p.add_argument("--side", choices=("r", "l"), default="r", help="leg (default r)")
-    p.add_argument("--grf", default=None, metavar="FILE", help="OpenSim ground-reaction .mot")
-    p.add_argument(
-        "--heel-strikes",
-        nargs=2,
-        type=float,
-        default=None,
-        metavar=("T0", "T1"),
-        help="the cycle's two heel strikes [s]",
-    )
-    p.add_argument(
-        "--stride-time",
-        type=float,
-        default=None,
-        metavar="S",
-        help="stride time of a normalised cycle [s] (default: the file's, else 1.1 s)",
-    )
     p.add_argument("--order", type=int, default=None, metavar="N", help="one order for all")
     p.add_argument("--max-order", type=int, default=8, metavar="N", help="order cap (8)")
     p.add_argument(
@@ -54,39 +39,7 @@ def add(sub: argparse._SubParsersAction) -> None:
         help="a chosen order's R² must reach this (0.95; 0: RMSE rule alone)",
     )
     p.add_argument("--fit-omega", action="store_true", help="also fit w (default w = 2π/T)")
-    p.add_argument(
-        "--model",
-        default="auto",
-        choices=("auto", "gait10dof18musc", "gait2354", "gait2392", "rajagopal"),
-        help="OpenSim model conventions of a .mot/.sto (default: detect)",
-    )
-    p.add_argument(
-        "--threshold-n",
-        type=float,
-        default=20.0,
-        metavar="N",
-        help="GRF contact threshold [N] (20)",
-    )
-    p.add_argument(
-        "--no-grf-search", action="store_true", help="do not look for a sibling *_grf.mot"
-    )
-    p.add_argument(
-        "--columns",
-        default=None,
-        metavar="MAP",
-        help="CSV columns, e.g. hip=HipFlex,knee=KneeFlex,ankle=AnkleDF[,pelvis=PelvisTilt]",
-    )
-    p.add_argument("--time-column", default="time", help="CSV time column (time)")
-    p.add_argument(
-        "--time-kind",
-        choices=("auto", "seconds", "cycle"),
-        default="auto",
-        help="the time column: seconds, one cycle, or auto (0…1 or 0…100: a cycle)",
-    )
-    p.add_argument("--units", choices=("deg", "rad"), default="deg", help="CSV angle units")
-    p.add_argument(
-        "--flip", default="", metavar="LIST", help="CSV quantities to negate, e.g. knee,pelvis"
-    )
+    add_gait_reading(p)
     add_output_options(p)
     p.set_defaults(func=run)
 
@@ -95,27 +48,14 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..errors import ParameterError
-    from ..gait import CsvLayout
     from ..gait.trial import default_gait_path
     from ..report.output_folder import OutputFolder
-    from ..selfcheck import ChecksFailedError
+    from ._outputs import ChecksFailedError
 
     files = [Path(f) for f in args.files] or [default_gait_path()]
     if len(files) > 1 and (args.grf or args.heel_strikes):
         raise ParameterError("--grf and --heel-strikes apply to a single FILE")
-    layout = None
-    if args.columns:
-        pairs = [item.split("=", 1) for item in args.columns.split(",") if item.strip()]
-        if any(len(pair) != 2 for pair in pairs):
-            raise ParameterError(
-                f"--columns must be name=column pairs, however it is {args.columns!r}"
-            )
-        layout = CsvLayout(
-            columns={k.strip(): v.strip() for k, v in pairs},
-            time_column=args.time_column,
-            units=args.units,
-            flip=tuple(s.strip() for s in args.flip.split(",") if s.strip()),
-        )
+    options = read_options(args)
     if args.rmse_target_deg is not None and not 0 < args.rmse_target_deg <= 10:
         raise ParameterError(
             f"--rmse-target-deg {args.rmse_target_deg:g} is outside its plausible range "
@@ -136,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     outputs = [f"{st}{suffix}" for st in stems for suffix in _SUFFIXES]
     with OutputFolder(args.out, "gait", force=args.force) as folder:
         folder.check_free(*outputs)
-        fitted = [_one(p, st, args, layout) for p, st in zip(files, stems, strict=True)]
+        fitted = [_one(p, st, args, options) for p, st in zip(files, stems, strict=True)]
         failed = [c for f in fitted for c in f.checks if not c.passed]
         if failed and not args.accept_failed_checks:
             raise ChecksFailedError(failed)
@@ -174,25 +114,14 @@ def _unique_stems(files: list[Path]) -> list[str]:
     return out
 
 
-def _one(path: Path, stem: str, args: argparse.Namespace, layout: Any) -> _Fitted:
+def _one(path: Path, stem: str, args: argparse.Namespace, options: dict[str, Any]) -> _Fitted:
     """Read, fit and check one FILE; print what was found (nothing is written yet)."""
     from ..gait import JOINT_LABELS, fit_gait, load_gait
     from ..selfcheck import checks_record, format_checks
     from ..study.torques import GaitInput
     from ._outputs import gait_checks
 
-    trial, cycle = load_gait(
-        path,
-        args.side,
-        grf=args.grf,
-        heel_strikes=args.heel_strikes,
-        stride_time_s=args.stride_time,
-        model=args.model,
-        csv_layout=layout,
-        time_is_cycle={"auto": None, "seconds": False, "cycle": True}[args.time_kind],
-        grf_threshold_n=args.threshold_n,
-        find_grf=not args.no_grf_search,
-    )
+    trial, cycle = load_gait(path, args.side, **options)
     fit = fit_gait(
         trial,
         cycle,
@@ -215,7 +144,11 @@ def _one(path: Path, stem: str, args: argparse.Namespace, layout: Any) -> _Fitte
             f"    {label:<10} {fit.orders[j]:>5} {fit.rmse_deg[j]:>11.3f} "
             f"{fit.max_error_deg[j]:>10.3f} {fit.r2[j]:>9.5f}"
         )
-    checks = gait_checks(GaitInput(trial, cycle, fit), args.rmse_target_deg, args.r2_min)
+    checks = gait_checks(
+        GaitInput(fit, tuple(trial.assumptions), cycle.describe(), trial, cycle),
+        args.rmse_target_deg,
+        args.r2_min,
+    )
     print("  " + format_checks(checks).replace("\n", "\n  "), flush=True)
     record = fit.to_dict()
     record["self_checks"] = checks_record(checks)

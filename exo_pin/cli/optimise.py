@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from ._args import number_arg, pair
+from ._gait_args import add_gait_file, gait_input, print_gait
 from ._outputs import add_output_options
 
 
@@ -12,8 +14,7 @@ def add(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "optimise", help="optimise the CS spring (stiffness, preload, pin) over a gait"
     )
-    p.add_argument("--gait", default=None, help="gait file; default the gaitutils normal curves")
-    p.add_argument("--side", default="r", choices=("r", "l"), help="which leg (default r)")
+    add_gait_file(p)
     p.add_argument(
         "--objective",
         default="rms",
@@ -39,32 +40,17 @@ def add(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import dataclasses
-    import json
     import time
 
     import numpy as np
 
-    from ..design.fixed_geometry import DesignBounds
-    from ..design.study import objective_curve, parse_vary, run_spring_design
+    from ..design.study import parse_vary
     from ..errors import ParameterError
-    from ..mechanism.leg import load_leg
-    from ..report.output_folder import OutputFolder
-    from ..report.plots import plot_objective_curve
-    from ..selfcheck import at_least, at_most, checks_record
-    from ..study.torques import DEFAULT_SAMPLES, MIN_SAMPLES, load_gait_input
-    from ._outputs import enforce_checks, gait_checks, in_range
+    from ..study.torques import MIN_SAMPLES
+    from ._outputs import in_range, output_folder
 
     t0 = time.perf_counter()
     vary = parse_vary(args.vary)
-    if args.a5_bounds is not None and "a5" not in vary:
-        raise ParameterError(
-            f"--a5-bounds {args.a5_bounds} is given but a5 is not varied: add a5 to --vary "
-            "(e.g. --vary k,F0,a5) or drop --a5-bounds"
-        )
-    in_range(args.force_max, "--force-max", 1.0, 50_000.0, "N")
-    if args.samples is not None:
-        in_range(args.samples, "--samples", MIN_SAMPLES, 100_000, "samples per cycle")
     weights = None
     if args.weights is not None:
         try:
@@ -79,156 +65,182 @@ def run(args: argparse.Namespace) -> int:
             )
         if not np.any(weights > 0):
             raise ParameterError(f"--weights must not all be 0, got {args.weights!r}")
-    with OutputFolder(args.out, "optimise", force=args.force) as folder:
+    if args.a5_bounds is not None and "a5" not in vary:
+        raise ParameterError(
+            f"--a5-bounds {args.a5_bounds} is given but a5 is not varied: add a5 to --vary "
+            "(e.g. --vary k,F0,a5) or drop --a5-bounds"
+        )
+    in_range(args.force_max, "--force-max", 1.0, 50_000.0, "N")
+    if args.samples is not None:
+        in_range(args.samples, "--samples", MIN_SAMPLES, 100_000, "samples per cycle")
+    with output_folder(args, args.out) as folder:
         folder.check_free("optimise.json", "optimise.png")
-        print(
-            f"[1/3] reading and fitting the gait: {args.gait or 'default (gaitutils normal.gcd)'}",
-            flush=True,
-        )
-        gait = load_gait_input(args.gait, side=args.side)
-        mech = load_leg(args.params)
-        assert mech.params is not None
-        bounds = DesignBounds.from_params(mech.params)
-        kb = pair(args.k_bounds, "--k-bounds", "N/mm")
-        if kb:
-            bounds = dataclasses.replace(
-                bounds, k_min_N_per_m=kb[0] * 1000, k_max_N_per_m=kb[1] * 1000
+        return _design(args, folder, vary, weights, t0)
+
+
+def _design(
+    args: argparse.Namespace, folder: Any, vary: tuple[str, ...], weights: Any, t0: float
+) -> int:
+    import dataclasses
+    import json
+    import time
+
+    from ..design.fixed_geometry import DesignBounds
+    from ..design.study import objective_curve, run_spring_design
+    from ..mechanism.leg import load_leg
+    from ..report.plots import ObjectiveCurve, plot_objective_curve
+    from ..selfcheck import at_least, at_most, checks_record
+    from ..study.torques import DEFAULT_SAMPLES
+    from ._outputs import enforce_checks, gait_checks
+
+    print(
+        f"[1/3] reading and fitting the gait: {args.gait or 'default (gaitutils normal.gcd)'}",
+        flush=True,
+    )
+    gait = gait_input(args)
+    print_gait(gait)
+    mech = load_leg(args.params)
+    bounds = DesignBounds.from_params(mech.params)
+    kb = pair(args.k_bounds, "--k-bounds", "N/mm")
+    if kb:
+        bounds = dataclasses.replace(bounds, k_min_N_per_m=kb[0] * 1000, k_max_N_per_m=kb[1] * 1000)
+    fb = pair(args.F0_bounds, "--F0-bounds", "N")
+    if fb:
+        bounds = dataclasses.replace(bounds, F0_min_N=fb[0], F0_max_N=fb[1])
+    if args.force_max is not None:
+        bounds = dataclasses.replace(bounds, F_max_N=args.force_max)
+    ab = pair(args.a5_bounds, "--a5-bounds", "mm")
+    a5b = (ab[0] / 1000, ab[1] / 1000) if ab else None
+    n = DEFAULT_SAMPLES if args.samples is None else args.samples
+    print(
+        f"[2/3] optimising {', '.join(vary)} for the {args.objective} objective at {n} samples"
+        + (" (through the CasADi mirror: about a second)" if "a5" in vary else ""),
+        flush=True,
+    )
+    study = run_spring_design(
+        gait,
+        objective=args.objective,
+        vary=vary,
+        compression_only=args.compression_only,
+        n_samples=n,
+        weights=weights,
+        bounds=bounds,
+        a5_bounds_m=a5b,
+        mech=mech,
+        check_stroke=not args.no_stroke_check,
+    )
+    checks = [*gait_checks(gait)]
+    if study.mirror_objective_value is not None:
+        scale = max(abs(study.objective_value), 1e-12)
+        checks.append(
+            at_most(
+                "CasADi mirror vs Pinocchio at the optimum",
+                abs(study.mirror_objective_value - study.objective_value) / scale,
+                1e-6,
+                detail="relative difference of the objective",
             )
-        fb = pair(args.F0_bounds, "--F0-bounds", "N")
-        if fb:
-            bounds = dataclasses.replace(bounds, F0_min_N=fb[0], F0_max_N=fb[1])
-        if args.force_max is not None:
-            bounds = dataclasses.replace(bounds, F_max_N=args.force_max)
-        ab = pair(args.a5_bounds, "--a5-bounds", "mm")
-        a5b = (ab[0] / 1000, ab[1] / 1000) if ab else None
-        n = DEFAULT_SAMPLES if args.samples is None else args.samples
-        print(
-            f"[2/3] optimising {', '.join(vary)} for the {args.objective} objective at {n} samples"
-            + (" (through the CasADi mirror: about a second)" if "a5" in vary else ""),
-            flush=True,
         )
-        study = run_spring_design(
-            gait,
-            objective=args.objective,
-            vary=vary,
-            compression_only=args.compression_only,
-            n_samples=n,
-            weights=weights,
-            bounds=bounds,
-            a5_bounds_m=a5b,
-            mech=mech,
-            check_stroke=not args.no_stroke_check,
-        )
-        checks = [*gait_checks(gait)]
-        if study.mirror_objective_value is not None:
-            scale = max(abs(study.objective_value), 1e-12)
-            checks.append(
-                at_most(
-                    "CasADi mirror vs Pinocchio at the optimum",
-                    abs(study.mirror_objective_value - study.objective_value) / scale,
-                    1e-6,
-                    detail="relative difference of the objective",
-                )
-            )
-        if bounds.k_min_N_per_m <= 0 <= bounds.k_max_N_per_m:
-            checks.append(
-                at_least(
-                    "optimum no worse than no spring",
-                    study.objective_no_spring - study.objective_value,
-                    -1e-9 * max(1.0, abs(study.objective_no_spring)),
-                    study.unit,
-                    detail="no spring minus the optimum; k = 0 lies inside the bounds",
-                )
-            )
-        solved = study.solver_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level", "exact")
+    if bounds.k_min_N_per_m <= 0 <= bounds.k_max_N_per_m:
         checks.append(
             at_least(
-                "solver converged",
-                1.0 if solved else 0.0,
-                1.0,
-                detail=f"status {study.solver_status}, {study.iterations} iterations",
+                "optimum no worse than no spring",
+                study.objective_no_spring - study.objective_value,
+                -1e-9 * max(1.0, abs(study.objective_no_spring)),
+                study.unit,
+                detail="no spring minus the optimum; k = 0 lies inside the bounds",
             )
         )
-        enforce_checks(checks, args)
-        print("[3/3] writing the record and the figure", flush=True)
-        record = study.record()
-        record["gait"] = {
-            "source": gait.source,
-            "side": gait.trial.side,
-            "n_samples": n,
-            "period_s": gait.fit.period_s,
-        }
-        record["bounds"] = {
-            "k_N_per_mm": [bounds.k_min_N_per_m / 1000, bounds.k_max_N_per_m / 1000],
-            "F0_N": [bounds.F0_min_N, bounds.F0_max_N],
-            "F_max_N": bounds.F_max_N,
-        }
-        record["self_checks"] = checks_record(checks)
-        json_path = folder.write_text("optimise.json", json.dumps(record, indent=2) + "\n")
-        ks, vals = objective_curve(study)
-        png = folder.write_with(
-            "optimise.png",
-            lambda tmp: plot_objective_curve(
-                ks,
-                vals,
-                objective=study.objective,
-                unit=study.unit,
-                k_opt_N_per_mm=study.k_N_per_m / 1000,
-                value_opt=study.objective_value,
-                study_points={
-                    "study k = 2 N/mm (F0 = 0)": (2.0, study.objective_at_k2),
-                    "study optimum k = 5.7995 N/mm (F0 = 0)": (5.7995, study.objective_at_k5_7995),
-                },
-                F0_N=study.F0_N,
-                path=tmp,
+    solved = study.solver_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level", "exact")
+    checks.append(
+        at_least(
+            "solver converged",
+            1.0 if solved else 0.0,
+            1.0,
+            detail=f"status {study.solver_status}, {study.iterations} iterations",
+        )
+    )
+    enforce_checks(checks, args)
+    print("[3/3] writing the record and the figure", flush=True)
+    record = study.record()
+    record["self_checks"] = checks_record(checks)
+    record["gait"] = {
+        "source": gait.source,
+        "side": gait.side,
+        "n_samples": n,
+        "period_s": gait.fit.period_s,
+    }
+    record["bounds"] = {
+        "k_N_per_mm": [bounds.k_min_N_per_m / 1000, bounds.k_max_N_per_m / 1000],
+        "F0_N": [bounds.F0_min_N, bounds.F0_max_N],
+        "F_max_N": bounds.F_max_N,
+    }
+    json_path = folder.write_text("optimise.json", json.dumps(record, indent=2) + "\n")
+    ks, vals = objective_curve(study)
+    curve = ObjectiveCurve(
+        ks,
+        vals,
+        objective=study.objective,
+        unit=study.unit,
+        k_opt_N_per_mm=study.k_N_per_m / 1000,
+        value_opt=study.objective_value,
+        study_points={
+            f"study k = {study.nominal_k_N_per_mm:g} N/mm (F0 = 0)": (
+                study.nominal_k_N_per_mm,
+                study.objective_at_nominal_k,
             ),
+            f"study optimum k = {study.study_k_N_per_mm:g} N/mm (F0 = 0)": (
+                study.study_k_N_per_mm,
+                study.objective_at_study_k,
+            ),
+        },
+        F0_N=study.F0_N,
+    )
+    png = folder.write_with("optimise.png", lambda tmp: plot_objective_curve(curve, tmp))
+    u = study.unit
+    print()
+    print(f"objective: {study.objective} [{u}] over {gait.source} ({n} samples)")
+    if not study.spring_helps:
+        print("no spring lowers the objective on this gait: the optimum is k = 0 (no spring)")
+    print(
+        f"optimum:   k = {study.k_N_per_m / 1000:.4f} N/mm, F0 = {study.F0_N:.2f} N"
+        + (
+            f", a5 = {study.a5_m * 1000:.2f} mm"
+            if "a5" in vary
+            else f" (a5 = {study.a5_m * 1000:g} mm fixed)"
         )
-        u = study.unit
-        print()
-        print(f"objective: {study.objective} [{u}] over {gait.source} ({n} samples)")
-        if not study.spring_helps:
-            print("no spring lowers the objective on this gait: the optimum is k = 0 (no spring)")
+        + ("" if "F0" in vary else " (F0 fixed)")
+    )
+    print(f"  objective at the optimum     {study.objective_value:10.4f} {u}")
+    for label, value, key in (
+        (f"k = {study.nominal_k_N_per_mm:g} N/mm", study.objective_at_nominal_k, "nominal_k"),
+        (f"k = {study.study_k_N_per_mm:g}", study.objective_at_study_k, "study_k"),
+    ):
         print(
-            f"optimum:   k = {study.k_N_per_m / 1000:.4f} N/mm, F0 = {study.F0_N:.2f} N"
-            + (
-                f", a5 = {study.a5_m * 1000:.2f} mm"
-                if "a5" in vary
-                else f" (a5 = {study.a5_m * 1000:g} mm fixed)"
-            )
-            + ("" if "F0" in vary else " (F0 fixed)")
+            f"  at the study's {label:<14}{value:10.4f} {u} "
+            f"({record[f'improvement_over_{key}_pct']:+.2f}% better at the optimum)"
         )
-        print(f"  objective at the optimum     {study.objective_value:10.4f} {u}")
+    print(f"  with no spring               {study.objective_no_spring:10.4f} {u}")
+    if study.mirror_objective_value is not None:
         print(
-            f"  at the study's k = 2 N/mm    {study.objective_at_k2:10.4f} {u} "
-            f"({record['improvement_over_k2_pct']:+.2f}% better at the optimum)"
+            f"  checked with Pinocchio on the rebuilt leg: {study.objective_value:.6f} "
+            f"(CasADi mirror: {study.mirror_objective_value:.6f})"
         )
-        print(
-            f"  at the study's k = 5.7995    {study.objective_at_k5_7995:10.4f} {u} "
-            f"({record['improvement_over_k5_7995_pct']:+.2f}% better at the optimum)"
+    print(
+        "  RMS torque change against no spring: "
+        + ", ".join(
+            f"{j} {v:+.1f}%" if v is not None else f"{j} n/a"
+            for j, v in study.per_joint_change_pct.items()
         )
-        print(f"  with no spring               {study.objective_no_spring:10.4f} {u}")
-        if study.mirror_objective_value is not None:
-            print(
-                f"  checked with Pinocchio on the rebuilt leg: {study.objective_value:.6f} "
-                f"(CasADi mirror: {study.mirror_objective_value:.6f})"
-            )
-        print(
-            "  RMS torque change against no spring: "
-            + ", ".join(
-                f"{j} {v:+.1f}%" if v is not None else f"{j} n/a"
-                for j, v in study.per_joint_change_pct.items()
-            )
-        )
-        print(
-            "  d objective / dk at the optimum: "
-            f"{study.d_objective_dk_per_N_per_mm:.4g} {u} per N/mm"
-        )
-        print(
-            f"  active: {', '.join(study.active_constraints) or 'none (interior optimum)'}; "
-            f"IPOPT: {study.solver_status} in {study.iterations} iterations"
-        )
-        print()
-        print(f"wrote {json_path}")
-        print(f"wrote {png}")
-        print(f"done in {time.perf_counter() - t0:.1f} s")
+    )
+    print(
+        f"  d objective / dk at the optimum: {study.d_objective_dk_per_N_per_mm:.4g} {u} per N/mm"
+    )
+    print(
+        f"  active: {', '.join(study.active_constraints) or 'none (interior optimum)'}; "
+        f"IPOPT: {study.solver_status} in {study.iterations} iterations"
+    )
+    print()
+    print(f"wrote {json_path}")
+    print(f"wrote {png}")
+    print(f"done in {time.perf_counter() - t0:.1f} s")
     return 0

@@ -5,18 +5,13 @@ from __future__ import annotations
 import argparse
 
 from ._args import number_arg
+from ._gait_args import add_gait_file, gait_input, print_gait
 from ._outputs import add_output_options
 
 
 def add(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("torques", help="driving torques over a gait cycle (Figs. 12-13)")
-    p.add_argument(
-        "--gait",
-        default=None,
-        help="gait file (.mot/.sto/.gcd/.csv); default: "
-        "the normative curves shipped with gaitutils",
-    )
-    p.add_argument("--side", default="r", choices=("r", "l"), help="which leg (default r)")
+    add_gait_file(p)
     p.add_argument(
         "--stiffness",
         type=number_arg("N/mm"),
@@ -43,6 +38,9 @@ def add(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+NAMES = ("torques.csv", "summary.json", "torques.png", "spring.png", "angle_relations.png")
+
+
 def run(args: argparse.Namespace) -> int:
     import io
     import json
@@ -56,57 +54,47 @@ def run(args: argparse.Namespace) -> int:
     from ..mechanism.kinematics import closed_form
     from ..mechanism.leg import load_leg
     from ..report import plots
-    from ..report.output_folder import OutputFolder
+    from ..report.torques_table import CSV_COLUMNS, csv_table, format_summary
     from ..selfcheck import (
         checks_record,
         loop_residual_check,
         spring_energy_check,
         spring_force_check,
     )
-    from ..study.torques import (
-        CSV_COLUMNS,
-        DEFAULT_SAMPLES,
-        MIN_SAMPLES,
-        csv_table,
-        format_summary,
-        load_gait_input,
-        run_torque_study,
-    )
-    from ._outputs import enforce_checks, gait_checks, in_range
+    from ..study.torques import DEFAULT_SAMPLES, MIN_SAMPLES, run_torque_study
+    from ._outputs import enforce_checks, gait_checks, in_range, output_folder
 
     t0 = time.perf_counter()
     in_range(args.stiffness, "--stiffness", 0.0, 200.0, "N/mm", "a leg exoskeleton's CS spring")
     in_range(args.preload, "--preload", -5000.0, 5000.0, "N")
     n = DEFAULT_SAMPLES if args.samples is None else args.samples
     in_range(n, "--samples", MIN_SAMPLES, 100_000, "samples per cycle")
-    names = ["torques.csv", "summary.json", "torques.png", "spring.png"]
-    names += ["angle_relations.png", "gait_fit.png"]
-    with OutputFolder(args.out, "torques", force=args.force) as folder:
-        folder.check_free(*names)
+    with output_folder(args, args.out) as folder:
+        folder.check_free(*NAMES, "gait_fit.png")
         print(
             f"[1/4] reading and fitting the gait: {args.gait or 'default (gaitutils normal.gcd)'}",
             flush=True,
         )
-        gait = load_gait_input(args.gait, side=args.side)
+        gait = gait_input(args)
+        print_gait(gait)
         mech = load_leg(args.params)
         params = mech.params
-        assert params is not None
         k = params.k_N_per_mm if args.stiffness is None else args.stiffness
         f0 = params.F0_N if args.preload is None else args.preload
         spring = SpringLaw.from_user(
-            k, f0, float(mech.spring_reference_length_m), compression_only=args.compression_only
+            k, f0, mech.reference_length_m, compression_only=args.compression_only
         )
         print(f"[2/4] closing the loops and solving the torques at {n} samples", flush=True)
         study = run_torque_study(
             gait, spring, n_samples=n, mech=mech, check_stroke=not args.no_stroke_check
         )
         r = study.result
-        sp = study.summary["spring"]
+        sp = study.summary.spring
         checks = [
             *gait_checks(gait),
             loop_residual_check(worst_loop_residual(mech, r.motion.q), r.motion.q.shape[0]),
-            spring_energy_check(sp["energy_stored_J"], sp["energy_returned_J"], n),
-            spring_force_check(sp["peak_force_N"], params.F_max_N),
+            spring_energy_check(sp.energy_stored_J, sp.energy_returned_J, n),
+            spring_force_check(sp.peak_force_N, params.F_max_N),
         ]
         print()
         print(format_summary(study))
@@ -123,18 +111,18 @@ def run(args: argparse.Namespace) -> int:
             fmt="%.15g",
         )
         csv_path = folder.write_text("torques.csv", buffer.getvalue())
-        summary = dict(study.summary)
+        summary = study.summary.record()
         summary["self_checks"] = checks_record(checks)
         summary["gait"] = {
             "source": gait.source,
-            "side": gait.trial.side,
-            "cycle": gait.cycle.describe(),
-            "assumptions": list(gait.trial.assumptions),
+            "side": gait.side,
+            "cycle": gait.cycle_description,
+            "assumptions": list(gait.assumptions),
             "fourier_orders": list(gait.fit.orders),
             "fourier_rmse_deg": [float(v) for v in gait.fit.rmse_deg],
         }
         summary["parameters"] = {
-            "params_file": str(mech.loops_path or ""),
+            "params_file": str(mech.params_path or ""),
             **{k_: getattr(params, k_) for k_ in params.names()},
         }
         summary["conventions"] = (
@@ -153,10 +141,12 @@ def run(args: argparse.Namespace) -> int:
                     pose, tmp, title="α, β, β1 along the gait cycle"
                 ),
             ),
-            folder.write_with(
-                "gait_fit.png", lambda tmp: plot_fit(gait.trial, gait.cycle, gait.fit, tmp)
-            ),
         ]
+        trial, cycle = gait.trial, gait.cycle
+        if trial is not None and cycle is not None:  # not for a fit read from its record
+            pngs.append(
+                folder.write_with("gait_fit.png", lambda tmp: plot_fit(trial, cycle, gait.fit, tmp))
+            )
     for path in (csv_path, json_path, *pngs):
         print(f"wrote {path}")
     print(f"done in {time.perf_counter() - t0:.1f} s")

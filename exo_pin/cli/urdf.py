@@ -1,4 +1,4 @@
-"""``exo-pin urdf``: regenerate the leg's URDF and loop declaration from its parameters."""
+"""``exo-pin urdf``: write the leg's URDF and loop declaration generated from its parameters."""
 
 from __future__ import annotations
 
@@ -8,9 +8,11 @@ from ._outputs import add_output_options
 
 
 def add(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("urdf", help="regenerate the URDF and loop declaration from parameters")
+    p = sub.add_parser(
+        "urdf", help="write the URDF and loop declaration generated from the parameters"
+    )
     p.add_argument("--params", default=None, help="parameter TOML (default: urdf/exo_leg.toml)")
-    p.add_argument("--out-dir", default=None, help="where to write (default: beside --params)")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder to write the two files to")
     add_output_options(p)
     p.set_defaults(func=run)
 
@@ -22,15 +24,14 @@ def run(args: argparse.Namespace) -> int:
     from ..mechanism.leg import load_leg
     from ..mechanism.params import DEFAULT_PARAMS_PATH, load_params
     from ..mechanism.urdfgen import LOOPS_NAME, URDF_NAME, leg_loops_json, leg_urdf
-    from ..report.output_folder import OutputFolder
     from ..selfcheck import loop_residual_check
-    from ._outputs import enforce_checks
+    from ._outputs import enforce_checks, output_folder
 
     params_path = Path(args.params) if args.params else DEFAULT_PARAMS_PATH
-    out_dir = Path(args.out_dir) if args.out_dir else params_path.parent
     params = load_params(params_path)
-    urdf_text, loops_text = leg_urdf(params), leg_loops_json(params)
-    with OutputFolder(out_dir, "urdf", force=args.force, flag="--out-dir") as folder:
+    urdf_text = leg_urdf(params, source=params_path.name)
+    loops_text = leg_loops_json(params)
+    with output_folder(args, args.out) as folder:
         folder.check_free(URDF_NAME, content=urdf_text.encode())
         folder.check_free(LOOPS_NAME, content=loops_text.encode())
         mech = load_leg(params)  # the same text, loaded: its loops close at the reference

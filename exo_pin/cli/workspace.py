@@ -27,8 +27,8 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import ParameterError
     from ..mechanism.params import DEFAULT_PARAMS_PATH, load_params
     from ..mechanism.workspace import STUDY_RANGES_DEG, spring_workspace
-    from ..report.output_folder import OutputFolder
     from ..report.plots import plot_workspace
+    from ._outputs import output_folder
 
     narrowest = min(hi - lo for lo, hi in STUDY_RANGES_DEG)
     step = args.step_deg
@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
             "available here: use a coarser step (1 deg needs 0.27 GB)"
         )
     params = load_params(args.params or DEFAULT_PARAMS_PATH)
-    with OutputFolder(args.out, "workspace", force=args.force) as folder:
+    with output_folder(args, args.out, "--out") as folder:
         folder.check_free("workspace.json", "workspace.png")
         t0 = time.perf_counter()
         result = spring_workspace(params, step)

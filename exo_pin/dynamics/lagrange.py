@@ -213,9 +213,9 @@ def _as_samples(**arrays: ArrayLike) -> list[NDArray[np.float64]]:
         if a.ndim == 1:
             a = a.reshape(1, -1)
         if a.ndim != 2 or a.shape[1] != 4 or a.shape[0] < 1:
-            raise ValueError(f"{name} must have shape (N, 4), however its shape is {a.shape}")
+            raise ParameterError(f"{name} must have shape (N, 4), however its shape is {a.shape}")
         if shape is not None and a.shape != shape:
-            raise ValueError(
+            raise ParameterError(
                 f"{name} must have the shape of theta_rad {shape}, however it is {a.shape}"
             )
         shape = a.shape
@@ -240,7 +240,7 @@ def build_lagrange(params: LegParams) -> LagrangeModel:
     g = params.g_m_s2
     l_ref = spring_reference_length_m(params)
 
-    pose = pose_expressions(tuple(th[i] for i in range(4)), params, CASADI_OPS)
+    pose = pose_expressions((th[0], th[1], th[2], th[3]), params, CASADI_OPS)
     T = ca.SX(0.0)
     V = ca.SX(0.0)
     for body in body_expressions(pose, params, CASADI_OPS):

@@ -66,8 +66,9 @@ class CsvLayout:
         for quantity, col in self.columns.items():
             if col in used:
                 raise GaitFileError(
-                    f"--columns maps column '{col}' to both {used[col]} and {quantity}: each "
-                    "quantity needs its own column"
+                    f"CSV column mapping: column '{col}' is mapped to both {used[col]} and "
+                    f"{quantity}: each quantity needs its own column",
+                    options=("csv_layout",),
                 )
             used[col] = quantity
         bad = sorted(set(self.flip) - set(QUANTITIES))

@@ -57,15 +57,18 @@ CHECK_ORDER = ("knee", "hip", "ankle", "pelvis")  # the knee's range is the most
 MIN_KNEE_EXCURSION_DEG = 5.0
 
 
-def gait_error(path: object, where: str, problem: str) -> GaitFileError:
+def gait_error(
+    path: object, where: str, problem: str, options: tuple[str, ...] = ()
+) -> GaitFileError:
     """Build the one shape of message every gait error has: ``file: where: problem``.
 
     Args:
         path: the file at fault.
         where: the line, row, column or key inside it.
         problem: what is wrong and what was expected.
+        options: the keyword options of :func:`~exo_pin.gait.load_gait` that would fix it.
     """
-    return GaitFileError(f"{path}: {where}: {problem}")
+    return GaitFileError(f"{path}: {where}: {problem}", options=options)
 
 
 @dataclass(frozen=True)
@@ -99,7 +102,9 @@ class MeasuredGait:
     events_cycle: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
 
 
-def checked_time(path: Path, time: np.ndarray, lines: Sequence[int], column: str) -> np.ndarray:
+def checked_time(
+    path: Path, time: np.ndarray, lines: Sequence[int] | np.ndarray, column: str
+) -> np.ndarray:
     """Check a time column is strictly increasing; name the first offending line if not.
 
     Args:
@@ -162,7 +167,7 @@ def check_range(
     column: str,
     values_rad: np.ndarray,
     file_values: np.ndarray,
-    lines: Sequence[int],
+    lines: Sequence[int] | np.ndarray,
     hint: str,
 ) -> None:
     """Refuse an angle outside :data:`PLAUSIBLE_RANGE_DEG`, naming the worst cell.

@@ -175,7 +175,7 @@ def cycle_checks(trial: GaitTrial, cycle: GaitCycle) -> list[Check]:
             vel_ratio = (abs(v1 - v0) / tol_v, abs(v1 - v0), tol_v, j)
     hint = (
         "the file is not one gait cycle between two heel strikes of the same foot: check "
-        "--heel-strikes / --grf or that a normalised file covers 0–100 % of one stride"
+        "the heel strikes or the GRF file, or that a normalised file covers 0–100 % of one stride"
     )
     when = f"at {cycle.start_s:.4f} s and {cycle.end_s:.4f} s of {_name(trial.source)}"
     checks = [

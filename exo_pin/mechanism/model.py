@@ -19,9 +19,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ..errors import ModelFileError
+from ..errors import ModelFileError, UnknownFrameError
 from .joints import JOINT_TYPES, is_prismatic
-from .params import LegParams
 
 __all__ = ["Loop", "Mechanism", "load_mechanism"]
 
@@ -62,7 +61,8 @@ class Mechanism:
         spring_joint: the prismatic joint carrying a spring, if declared.
         spring_reference_length_m: the spring's reference length [m], if declared.
         urdf_path, loops_path: where it was read from (``None`` for in-memory text).
-        params: the leg parameters, for the leg; ``None`` for other mechanisms.
+        urdf_text: the URDF the model was built from (for drawing and exporting).
+        source: where the mechanism came from, in words (file names or the generator).
     """
 
     model: pin.Model
@@ -77,7 +77,8 @@ class Mechanism:
     spring_reference_length_m: float | None = None
     urdf_path: Path | None = None
     loops_path: Path | None = None
-    params: LegParams | None = None
+    urdf_text: str = ""
+    source: str = ""
     _index: dict[str, int] = field(default_factory=dict, repr=False)
 
     def idx_q(self, joint: str) -> int:
@@ -85,7 +86,7 @@ class Mechanism:
         try:
             return self._index[joint]
         except KeyError:
-            raise KeyError(f"no joint {joint!r}; joints are {list(self.joint_names)}") from None
+            raise UnknownFrameError("joint", joint, self.joint_names) from None
 
     @property
     def actuated_idx(self) -> NDArray[np.intp]:
@@ -139,21 +140,22 @@ def _read_loops(loops_path: Path, text: str | None = None) -> dict[str, Any]:
     return doc
 
 
-def _build_model(urdf_path: Path | None, urdf_text: str | None, label: Path | str) -> pin.Model:
-    if urdf_text is None:
-        assert urdf_path is not None
-        try:
-            urdf_text = urdf_path.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise ModelFileError(urdf_path, "file", "URDF not found") from None
-        except IsADirectoryError:
-            raise ModelFileError(urdf_path, "file", "is a folder: give the .urdf file") from None
-        except UnicodeDecodeError:
-            raise ModelFileError(
-                urdf_path, "file", "not a text file (binary?): expected a URDF"
-            ) from None
-        except OSError as exc:
-            raise ModelFileError(urdf_path, "file", f"cannot be read ({exc.strerror})") from None
+def _read_urdf(urdf_path: Path) -> str:
+    try:
+        return urdf_path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ModelFileError(urdf_path, "file", "URDF not found") from None
+    except IsADirectoryError:
+        raise ModelFileError(urdf_path, "file", "is a folder: give the .urdf file") from None
+    except UnicodeDecodeError:
+        raise ModelFileError(
+            urdf_path, "file", "not a text file (binary?): expected a URDF"
+        ) from None
+    except OSError as exc:
+        raise ModelFileError(urdf_path, "file", f"cannot be read ({exc.strerror})") from None
+
+
+def _build_model(urdf_text: str, label: Path | str) -> pin.Model:
     try:
         ET.fromstring(urdf_text)
     except ET.ParseError as exc:
@@ -168,18 +170,18 @@ def load_mechanism(
     urdf_path: str | Path,
     loops_path: str | Path | None = None,
     *,
-    params: LegParams | None = None,
     urdf_text: str | None = None,
     loops_text: str | None = None,
+    source: str = "",
 ) -> Mechanism:
     """Load any URDF and its loop declaration.
 
     Args:
         urdf_path: the URDF file (used for messages only when ``urdf_text`` is given).
         loops_path: the JSON loop declaration; default ``<urdf stem>.loops.json`` beside it.
-        params: parameters to attach (the leg's), if any.
         urdf_text: the URDF as text, instead of reading ``urdf_path``.
         loops_text: the loop declaration as text, instead of reading ``loops_path``.
+        source: where the mechanism comes from, in words (default: the two paths).
 
     Raises:
         ModelFileError: a file is missing or malformed, a loop names a frame that does not exist
@@ -190,7 +192,8 @@ def load_mechanism(
     loops_path = (
         Path(loops_path) if loops_path is not None else urdf_path.with_suffix(".loops.json")
     )
-    model = _build_model(None if urdf_text is not None else urdf_path, urdf_text, urdf_path)
+    text = urdf_text if urdf_text is not None else _read_urdf(urdf_path)
+    model = _build_model(text, urdf_path)
     doc = _read_loops(loops_path, loops_text)
 
     names = tuple(model.names[i] for i in range(1, model.njoints))
@@ -301,6 +304,7 @@ def load_mechanism(
         spring_reference_length_m=spring_len,
         urdf_path=urdf_path if urdf_text is None else None,
         loops_path=loops_path if loops_text is None else None,
-        params=params,
+        urdf_text=text,
+        source=source or f"{urdf_path} and {loops_path}",
         _index=index,
     )

@@ -8,16 +8,18 @@ file and in the dataclass (their names end in ``_mm``); the ``*_m`` properties g
 from __future__ import annotations
 
 import dataclasses
-import math
+import importlib.resources
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..checks import finite_number
 from ..errors import ParameterError
 
 __all__ = ["DEFAULT_PARAMS_PATH", "LegParams", "load_params"]
 
-DEFAULT_PARAMS_PATH = Path(__file__).resolve().parents[2] / "urdf" / "exo_leg.toml"
+DEFAULT_PARAMS_PATH = Path(str(importlib.resources.files("exo_pin") / "urdf" / "exo_leg.toml"))
+"""The default parameter file, installed with the package (``urdf/`` of the project)."""
 
 _SECTIONS = ("geometry", "mass", "spring", "environment")
 
@@ -59,13 +61,7 @@ class LegParams:
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ParameterError(
-                    f"parameter {f.name} must be a number, however it is {value!r}"
-                )
-            if not math.isfinite(value):
-                raise ParameterError(f"parameter {f.name} must be finite, however it is {value!r}")
+            value = finite_number(f"parameter {f.name}", getattr(self, f.name))
             positive = f.name.endswith(("_mm", "_kg")) or f.name in ("k_max_N_per_mm", "F_max_N")
             if positive and value <= 0:
                 raise ParameterError(f"parameter {f.name} must be > 0, however it is {value!r}")
@@ -129,14 +125,14 @@ def load_params(path: str | Path = DEFAULT_PARAMS_PATH) -> LegParams:
 
     path = Path(path)
     if path.is_dir():
-        raise ParameterError(f"{path}: is a folder; --params takes a parameter TOML file")
+        raise ParameterError(f"{path}: is a folder; expected a parameter TOML file")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ParameterError(f"{path}: parameter file not found") from None
     except UnicodeDecodeError:
         raise ParameterError(
-            f"{path}: not a text file (binary?); --params takes a parameter TOML file"
+            f"{path}: not a text file (binary?); expected a parameter TOML file"
         ) from None
     except OSError as exc:
         raise ParameterError(f"{path}: cannot be read ({exc.strerror or exc})") from None

@@ -11,7 +11,7 @@ Every file a command writes goes through an :class:`OutputFolder`:
   taken over;
 - **manifested**: ``.exo-pin-manifest.json`` records each file exo-pin wrote there (its
   SHA-256 and the command); a file that exists but is not in the manifest, or that changed
-  since exo-pin wrote it, is the user's and is replaced only with ``--force``.
+  since exo-pin wrote it, is the user's and is replaced only when forced.
 
 No file is written at import time; the folder is created when the context is entered.
 """
@@ -113,16 +113,24 @@ class OutputFolder:
         folder: the folder; created on entry (with its parents).
         command: the command writing (recorded in the lock and the manifest).
         force: replace files exo-pin did not write.
-        flag: the CLI option that named the folder, for messages (e.g. ``"--out"``).
+        flag: how the caller names the folder in messages (a command line gives its option).
+        force_flag: how the caller names ``force`` in messages.
     """
 
     def __init__(
-        self, folder: str | Path, command: str, *, force: bool = False, flag: str = "--out"
-    ):
+        self,
+        folder: str | Path,
+        command: str,
+        *,
+        force: bool = False,
+        flag: str = "output folder",
+        force_flag: str = "force=True",
+    ) -> None:
         self.folder = Path(folder)
         self.command = command
         self.force = force
         self.flag = flag
+        self.force_flag = force_flag
         self.written: list[WrittenFile] = []
         self._locked = False
         self._manifest: dict[str, dict[str, str]] = {}
@@ -234,7 +242,7 @@ class OutputFolder:
             if record is None:
                 raise OutputConflictError(
                     f"{path}: exists and was not written by exo-pin: move it, choose another "
-                    f"{self.flag}, or pass --force to replace it"
+                    f"{self.flag}, or pass {self.force_flag} to replace it"
                 )
             try:
                 same = _sha256(path) == record.get("sha256")
@@ -243,7 +251,7 @@ class OutputFolder:
             if not same:
                 raise OutputConflictError(
                     f"{path}: changed since exo-pin wrote it: move it, choose another "
-                    f"{self.flag}, or pass --force to replace it"
+                    f"{self.flag}, or pass {self.force_flag} to replace it"
                 )
 
     # --- writing ----------------------------------------------------------------------------

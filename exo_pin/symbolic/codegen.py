@@ -22,6 +22,8 @@ from typing import Literal
 
 import casadi as ca
 
+from ..errors import ParameterError
+
 __all__ = [
     "CompilationFallbackWarning",
     "CompiledFunction",
@@ -57,11 +59,11 @@ def batch(
         The mapped function.
     """
     if n < 1:
-        raise ValueError(f"n must be at least 1, however it is {n}")
+        raise ParameterError(f"n must be at least 1, however it is {n}")
     if parallelization == "thread":
         return fun.map(n, "thread", max_threads)
     if parallelization != "serial":
-        raise ValueError(
+        raise ParameterError(
             f"parallelization must be 'serial' or 'thread', however it is {parallelization!r}"
         )
     return fun.map(n, "serial")
@@ -130,9 +132,9 @@ def compile_function(
         source = gen.dump()
     except RuntimeError as exc:  # e.g. a function that cannot be code-generated
         return _fallback(fun, f"CasADi could not generate C for {name!r}: {exc}")
-    key = hashlib.sha256("\0".join([source, exe, *_FLAGS, ca.__version__]).encode()).hexdigest()[
-        :20
-    ]
+    key = hashlib.sha256(
+        "\0".join([source, exe, *_FLAGS, str(getattr(ca, "__version__", "?"))]).encode()
+    ).hexdigest()[:20]
     folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     library = folder / f"{name}_{key}.so"
     from_cache = library.is_file()

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -39,15 +38,10 @@ class Visual:
 
 
 def urdf_text(mech: Mechanism) -> str:
-    if mech.urdf_path is not None:
-        return Path(mech.urdf_path).read_text()
-    if mech.params is not None:
-        from ..mechanism.urdfgen import leg_urdf
-
-        return leg_urdf(mech.params)
-    raise ParameterError(
-        "the mechanism has no URDF file to draw from (urdf_path is None and it is not the leg)"
-    )
+    """The URDF the mechanism was built from."""
+    if not mech.urdf_text:
+        raise ParameterError(f"the mechanism ({mech.source}) carries no URDF text to draw from")
+    return mech.urdf_text
 
 
 def spring_joints(mech: Mechanism) -> set[int]:
@@ -73,7 +67,8 @@ def visuals_of(mech: Mechanism, geom_model: pin.GeometryModel) -> list[Visual]:
             raise ParameterError(
                 f"visual {obj.name!r} is a {shape}; the viewer draws cylinders, spheres and boxes"
             )
-        rgba = tuple(float(c) for c in obj.meshColor)
+        r, g, b, a = (float(c) for c in obj.meshColor)
+        rgba = (r, g, b, a)
         is_spring = obj.parentJoint in spring and shape == "Cylinder"
         out.append(Visual(i, obj.name, shape.lower(), size, rgba, is_spring))
     return out
@@ -88,7 +83,7 @@ def reach_m(v: Visual) -> float:
     return float(np.linalg.norm(v.size_m) / 2)
 
 
-def hex_colour(rgb: Sequence[float]) -> int:
+def hex_colour(rgb: Sequence[float] | NDArray[np.float64]) -> int:
     r, g, b = (int(round(255 * min(max(float(c), 0.0), 1.0))) for c in rgb[:3])
     return (r << 16) | (g << 8) | b
 

@@ -22,16 +22,12 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..errors import ExoPinError
+from ..errors import ViewerError
 
 LOOPBACK = "127.0.0.1"
 """The only address the viewer's server listens on."""
 _SERVER_START_TIMEOUT_S = 30.0
 _ZMQ_TIMEOUT_MS = 30_000
-
-
-class ViewerError(ExoPinError, RuntimeError):
-    """The meshcat server could not be started or stopped answering."""
 
 
 @contextlib.contextmanager
@@ -217,7 +213,7 @@ def serve_main(argv: Sequence[str]) -> None:
 
     bound: list[int] = []
 
-    class LoopbackBridge(ZMQWebSocketBridge):  # type: ignore[misc]
+    class LoopbackBridge(ZMQWebSocketBridge):
         def make_app(self) -> Any:
             app = super().make_app()
             listen = app.listen
