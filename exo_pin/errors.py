@@ -209,3 +209,36 @@ class ViewerError(ExoPinError, RuntimeError):
     """The meshcat server could not be started or stopped answering."""
 
     hint = "write the animation as a static HTML page instead"
+
+
+class OutputError(ExoPinError):
+    """An output file or folder cannot be written (permission, full disk, not a folder)."""
+
+    hint = ""  # the message names the path and what to do
+
+
+class OutputConflictError(OutputError, FileExistsError):
+    """A file exo-pin would replace was not written by exo-pin (or changed since)."""
+
+
+class FolderLockedError(OutputError):
+    """Another exo-pin run is writing into the same folder."""
+
+
+class ChecksFailedError(ExoPinError):
+    """A result failed one of its own self-checks; nothing was written (exit status 3).
+
+    Args:
+        failed: the failed checks' lines (``exo_pin.selfcheck.Check.line``).
+    """
+
+    exit_code = 3
+    hint = ""  # the message lists the checks; the front end names how to accept them
+    options = ("accept_failed_checks",)
+
+    def __init__(self, failed: Sequence[str]) -> None:
+        self.failed = tuple(failed)
+        super().__init__(
+            f"the result failed {len(self.failed)} self-check(s): {'; '.join(self.failed)}. "
+            "No result files were written"
+        )

@@ -368,7 +368,7 @@ CASES: list[Case] = [
         f"torques --params {P} --out {{tmp}}/o",
         2,
         "g_m_s2 = 98.1",
-        "9.7–9.9",
+        "0.1–30",
         setup=params(sub("g_m_s2 = 9.81", "g_m_s2 = 98.1")),
     ),
     _c(

@@ -38,8 +38,8 @@ def test_cli_never_overwrites_without_force(tmp_path, capsys):
     assert main(["urdf", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.strip() == (
-        f"exo-pin urdf: error: {tmp_path / 'exo_leg.loops.json'} already exists; "
-        "pass --force to replace it"
+        f"exo-pin urdf: error: {tmp_path / 'exo_leg.loops.json'}: exists and was not written "
+        "by exo-pin: move it, choose another --out, or pass --force to replace it"
     )
     assert not (tmp_path / "exo_leg.urdf").exists()  # nothing written, not half the pair
     assert (tmp_path / "exo_leg.loops.json").read_text() == "keep me"

@@ -25,6 +25,10 @@ FLAGS = {
     "csv_layout": ("columns", "--columns hip=COL,knee=COL,ankle=COL[,pelvis=COL]"),
     "stride_time_s": ("stride_time", "--stride-time S"),
     "n_samples": ("samples", "--samples N"),
+    "accept_failed_checks": (
+        "accept_failed_checks",
+        "--accept-failed-checks (writes and keeps the result; the failure is recorded)",
+    ),
 }
 """Library option → (the command's argument, its flag): how the CLI names an error's options."""
 

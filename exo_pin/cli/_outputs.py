@@ -18,23 +18,7 @@ __all__ = [
     "output_folder",
 ]
 
-from ..errors import ExoPinError
-from ..selfcheck import FAILED_CHECKS_EXIT
-
-
-class ChecksFailedError(ExoPinError):
-    """A result failed one of its own self-checks (exit status 3); nothing was written."""
-
-    exit_code = FAILED_CHECKS_EXIT
-    hint = ""  # the message says what to do
-
-    def __init__(self, failed: Sequence[Check]) -> None:
-        self.failed = tuple(failed)
-        names = "; ".join(c.line().removeprefix("FAILED ") for c in self.failed)
-        super().__init__(
-            f"the result failed {len(self.failed)} self-check(s): {names}. No result files were "
-            "written; pass --accept-failed-checks to write and use it anyway"
-        )
+from ..errors import ChecksFailedError
 
 
 def output_folder(args: argparse.Namespace, folder: Any, flag: str = "--out") -> Any:
@@ -90,7 +74,7 @@ def enforce_checks(checks: Sequence[Check], args: argparse.Namespace) -> None:
     if not failed:
         return
     if not getattr(args, "accept_failed_checks", False):
-        raise ChecksFailedError(failed)
+        raise ChecksFailedError([c.line().removeprefix("FAILED ") for c in failed])
     print(
         f"WARNING: {len(failed)} self-check(s) failed; writing anyway as asked "
         "(--accept-failed-checks); the summary records them",

@@ -47,10 +47,9 @@ def add(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from ..errors import ParameterError
+    from ..errors import ChecksFailedError, ParameterError
     from ..gait.trial import default_gait_path
     from ..report.output_folder import OutputFolder
-    from ._outputs import ChecksFailedError
 
     files = [Path(f) for f in args.files] or [default_gait_path()]
     if len(files) > 1 and (args.grf or args.heel_strikes):
@@ -79,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
         fitted = [_one(p, st, args, options) for p, st in zip(files, stems, strict=True)]
         failed = [c for f in fitted for c in f.checks if not c.passed]
         if failed and not args.accept_failed_checks:
-            raise ChecksFailedError(failed)
+            raise ChecksFailedError([c.line().removeprefix("FAILED ") for c in failed])
         if failed:
             print(f"WARNING: {len(failed)} self-check(s) failed; writing anyway as asked")
         for f in fitted:

@@ -61,7 +61,7 @@ def check_stride(period_s: float, source: str, how: str, time_step_s: float | No
     Args:
         period_s: the cycle's period [s].
         source: the gait file.
-        how: how the period was found, in the user's words (e.g. ``"--stride-time"``).
+        how: how the period was found, in the user's words (e.g. ``"given"``).
         time_step_s: the file's sample step in its time unit (None for a normalised file).
 
     Raises:

@@ -43,7 +43,7 @@ PLAUSIBLE_RANGES: dict[str, tuple[float, float, str]] = {
     "F0_min_N": (-10000.0, 10000.0, "N"),
     "F0_max_N": (-10000.0, 10000.0, "N"),
     "F_max_N": (1.0, 50000.0, "N"),
-    "g_m_s2": (9.7, 9.9, "m/s²"),
+    "g_m_s2": (0.1, 30.0, "m/s²"),
 }
 """``name → (lo, hi, unit)``: what a walking leg exoskeleton's parameter file can hold."""
 

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 
-from ..errors import ExoPinError
+from ..errors import FolderLockedError, OutputConflictError, OutputError
 
 __all__ = [
     "LOCK_NAME",
@@ -42,18 +42,6 @@ __all__ = [
 
 LOCK_NAME = ".exo-pin.lock"
 MANIFEST_NAME = ".exo-pin-manifest.json"
-
-
-class OutputError(ExoPinError):
-    """An output file or folder cannot be written (permission, full disk, not a folder)."""
-
-
-class OutputConflictError(OutputError, FileExistsError):
-    """A file exo-pin would replace was not written by exo-pin (or changed since)."""
-
-
-class FolderLockedError(OutputError):
-    """Another exo-pin run is writing into the same folder."""
 
 
 @dataclass(frozen=True)
