@@ -246,3 +246,22 @@ def test_a_run_into_a_held_folder_names_the_holder(tmp_path: Path) -> None:
         f"workspace, process {os.getpid()}): wait for it to finish or choose another folder"
     )
     assert not (tmp_path / "workspace.json").exists()
+
+
+def test_the_live_viewer_prints_the_port_it_really_listens_on() -> None:
+    pytest.importorskip("meshcat")
+    import re
+    import socket
+
+    from exo_pin.view.server import LiveViewer
+
+    viewer = LiveViewer.start(0)  # any free port
+    try:
+        match = re.search(r":(\d+)/", viewer.url)
+        assert match is not None, viewer.url
+        port = int(match.group(1))
+        assert port > 0
+        with socket.create_connection(("127.0.0.1", port), timeout=5):
+            pass  # something listens there
+    finally:
+        viewer.close()
