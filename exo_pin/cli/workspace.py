@@ -28,6 +28,7 @@ def run(args: argparse.Namespace) -> int:
     from ..mechanism.params import DEFAULT_PARAMS_PATH, load_params
     from ..mechanism.workspace import STUDY_RANGES_DEG, spring_workspace
     from ..report.plots import plot_workspace
+    from ..selfcheck import checks_record
     from ._outputs import output_folder
 
     narrowest = min(hi - lo for lo, hi in STUDY_RANGES_DEG)
@@ -58,10 +59,51 @@ def run(args: argparse.Namespace) -> int:
         summary = result.summary()
         summary["params_file"] = str(args.params or DEFAULT_PARAMS_PATH)
         summary["sweep_time_s"] = dt
+        checks = _checks(args, result)
+        summary["self_checks"] = checks_record(checks)
         json_path = folder.write_text("workspace.json", json.dumps(summary, indent=2) + "\n")
         png = folder.write_with("workspace.png", lambda tmp: plot_workspace(result, tmp))
     _print(args, result, dt, json_path, png)
     return 0
+
+
+def _checks(args: argparse.Namespace, result: Any) -> list[Any]:
+    """Closed form against Pinocchio's numeric closure at the two extremes (printed, enforced)."""
+    import math
+
+    from ..errors import ExoPinError
+    from ..mechanism.leg import load_leg
+    from ..mechanism.workspace import compression_by_closure
+    from ..selfcheck import at_most
+    from ._outputs import enforce_checks
+
+    checks = []
+    if math.isfinite(result.x_min_m):
+        mech = load_leg(args.params)
+        worst, where = 0.0, result.argmin_deg
+        try:
+            for theta, x in (
+                (result.argmin_deg, result.x_min_m),
+                (result.argmax_deg, result.x_max_m),
+            ):
+                diff = abs(compression_by_closure(mech, theta) - x)
+                if diff >= worst:
+                    worst, where = diff, theta
+        except ExoPinError as exc:  # the path from the reference pose leaves the workspace
+            print(f"self-check skipped: closed form vs Pinocchio closure ({exc})")
+            enforce_checks(checks, args)
+            return checks
+        checks.append(
+            at_most(
+                "closed form vs Pinocchio closure",
+                worst,
+                1e-9,
+                "m",
+                detail=f"CS compression at x_min and x_max; worst at (θ1…θ4) = {where} deg",
+            )
+        )
+    enforce_checks(checks, args)
+    return checks
 
 
 def _memory_budget_bytes() -> int:

@@ -9,6 +9,7 @@ evaluates every 4-D configuration instead (the tests check both agree).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,7 +18,10 @@ from ..errors import ParameterError
 from .kinematics import closed_form, spring_reference_length_m
 from .params import LegParams
 
-__all__ = ["STUDY_RANGES_DEG", "WorkspaceResult", "spring_workspace"]
+if TYPE_CHECKING:
+    from .leg import Leg
+
+__all__ = ["STUDY_RANGES_DEG", "WorkspaceResult", "compression_by_closure", "spring_workspace"]
 
 STUDY_RANGES_DEG: tuple[tuple[float, float], ...] = (
     (-40.0, 40.0),
@@ -171,3 +175,20 @@ def spring_workspace(
         infeasible_fraction=1.0 - counts_closes / n_total,
         out_of_stroke_fraction=(counts_closes - counts_stroke) / n_total,
     )
+
+
+def compression_by_closure(mech: Leg, theta_deg: tuple[float, ...], steps: int = 20) -> float:
+    """The CS compression ``x = L_ref − L`` [m] at ``θ1…θ4`` by Pinocchio's numeric closure.
+
+    An independent route to :func:`spring_workspace`'s closed form: the loops are closed by
+    Newton from the reference assembly along ``steps`` equal steps to ``theta_deg`` (staying on
+    the assembly branch), and the CS length is read from the closed configuration.
+    """
+    from .closure import solve_closure
+
+    target = np.radians(np.asarray(theta_deg, dtype=float))
+    q = mech.q_reference
+    for s in np.linspace(0.0, 1.0, steps + 1)[1:]:
+        q = solve_closure(mech, s * target, q_guess=q, check_limits=False).q
+    length = float(mech.study_from_q(q[None, :])["spring_length_m"][0])
+    return float(mech.reference_length_m - length)
