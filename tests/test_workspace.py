@@ -70,3 +70,12 @@ def test_cli_writes_json_and_png(tmp_path, capsys):
     assert (tmp_path / "workspace.png").stat().st_size > 10_000
     out = capsys.readouterr().out
     assert f"wrote {tmp_path / 'workspace.json'}" in out
+
+
+def test_the_closed_form_compression_agrees_with_the_numeric_closure(leg) -> None:
+    from exo_pin.mechanism.workspace import compression_by_closure
+
+    for theta in ((10.0, -20.0, 30.0, 5.0), (-35.0, 25.0, -45.0, 15.0)):
+        pose = closed_form(np.radians(np.array(theta)), leg.params, check=False)
+        x_closed = spring_reference_length_m(leg.params) - float(pose.spring_length_m)
+        assert abs(compression_by_closure(leg, theta) - x_closed) < 1e-9
