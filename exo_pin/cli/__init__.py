@@ -28,6 +28,12 @@ FLAGS = {
     "allow_missing": ("allow_missing", "--allow-missing"),
     "external_loads": ("external_loads", "--external-loads FILE"),
     "time_range": ("start", "--start T0 --end T1"),
+    "stride_time_s": ("stride_time", "--stride-time S"),
+    "n_samples": ("samples", "--samples N"),
+    "accept_failed_checks": (
+        "accept_failed_checks",
+        "--accept-failed-checks (writes and keeps the result; the failure is recorded)",
+    ),
 }
 """Library option → (the command's argument, its flag): how the CLI names an error's options."""
 
@@ -47,10 +53,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``exo-pin`` console script."""
-    args = build_parser().parse_args(argv)
+    from ._guard import run_guarded
+
+    try:
+        args = build_parser().parse_args(argv)
+    except KeyboardInterrupt:
+        print("exo-pin: interrupted: stopped on request (Ctrl-C)", file=sys.stderr)
+        return 130
+    return run_guarded(args.command, lambda: _run(args))
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.func(args) or 0)
     except ExoPinError as exc:
+        from ._guard import was_interrupted
+
+        if was_interrupted():  # a solver turned Ctrl-C into its own failure
+            raise KeyboardInterrupt from None
         print(f"exo-pin {args.command}: error: {exc}", file=sys.stderr)
         log = getattr(exc, "log", "")
         if log:
@@ -62,4 +82,4 @@ def main(argv: Sequence[str] | None = None) -> int:
         if flags:
             shown = " or ".join(flag for _, flag in flags)
             print(f"  on the command line: {shown}", file=sys.stderr)
-        return 2
+        return int(getattr(exc, "exit_code", 2))

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from ._args import number_arg, pair
 from ._gait_args import add_gait_file, gait_input, print_gait
+from ._outputs import add_output_options
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -33,6 +35,7 @@ def add(sub: argparse._SubParsersAction) -> None:
         "--no-stroke-check", action="store_true", help="compute even where the CS leaves its stroke"
     )
     p.add_argument("--out", default="results", help="output folder (default results/)")
+    add_output_options(p)
     w = p.add_argument_group("the spring for walking, on the wearer (issue 11 §4)")
     w.add_argument(
         "--wearer",
@@ -63,19 +66,14 @@ def add(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import dataclasses
-    import json
     import time
-    from pathlib import Path
 
     import numpy as np
 
-    from ..design.fixed_geometry import DesignBounds
-    from ..design.study import objective_curve, parse_vary, run_spring_design
+    from ..design.study import parse_vary
     from ..errors import ParameterError
-    from ..mechanism.leg import load_leg
-    from ..report.plots import ObjectiveCurve, plot_objective_curve
-    from ..study.torques import DEFAULT_SAMPLES
+    from ..study.torques import MIN_SAMPLES
+    from ._outputs import in_range, output_folder
 
     t0 = time.perf_counter()
     vary = parse_vary(args.vary)
@@ -91,6 +89,40 @@ def run(args: argparse.Namespace) -> int:
             raise ParameterError(
                 f"--weights takes 4 numbers w1,w2,w3,w4, got {args.weights!r}"
             ) from None
+        if weights.size != 4 or not np.all(np.isfinite(weights)) or np.any(weights < 0):
+            raise ParameterError(
+                f"--weights takes 4 finite numbers ≥ 0 (w1,w2,w3,w4), got {args.weights!r}"
+            )
+        if not np.any(weights > 0):
+            raise ParameterError(f"--weights must not all be 0, got {args.weights!r}")
+    if args.a5_bounds is not None and "a5" not in vary:
+        raise ParameterError(
+            f"--a5-bounds {args.a5_bounds} is given but a5 is not varied: add a5 to --vary "
+            "(e.g. --vary k,F0,a5) or drop --a5-bounds"
+        )
+    in_range(args.force_max, "--force-max", 1.0, 50_000.0, "N")
+    if args.samples is not None:
+        in_range(args.samples, "--samples", MIN_SAMPLES, 100_000, "samples per cycle")
+    with output_folder(args, args.out) as folder:
+        folder.check_free("optimise.json", "optimise.png")
+        return _design(args, folder, vary, weights, t0)
+
+
+def _design(
+    args: argparse.Namespace, folder: Any, vary: tuple[str, ...], weights: Any, t0: float
+) -> int:
+    import dataclasses
+    import json
+    import time
+
+    from ..design.fixed_geometry import DesignBounds
+    from ..design.study import objective_curve, run_spring_design
+    from ..mechanism.leg import load_leg
+    from ..report.plots import ObjectiveCurve, plot_objective_curve
+    from ..selfcheck import at_least, at_most, checks_record
+    from ..study.torques import DEFAULT_SAMPLES
+    from ._outputs import enforce_checks, gait_checks
+
     print(
         f"[1/3] reading and fitting the gait: {args.gait or 'default (gaitutils normal.gcd)'}",
         flush=True,
@@ -127,10 +159,40 @@ def run(args: argparse.Namespace) -> int:
         mech=mech,
         check_stroke=not args.no_stroke_check,
     )
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    checks = [*gait_checks(gait)]
+    if study.mirror_objective_value is not None:
+        scale = max(abs(study.objective_value), 1e-12)
+        checks.append(
+            at_most(
+                "CasADi mirror vs Pinocchio at the optimum",
+                abs(study.mirror_objective_value - study.objective_value) / scale,
+                1e-6,
+                detail="relative difference of the objective",
+            )
+        )
+    if bounds.k_min_N_per_m <= 0 <= bounds.k_max_N_per_m:
+        checks.append(
+            at_least(
+                "optimum no worse than no spring",
+                study.objective_no_spring - study.objective_value,
+                -1e-9 * max(1.0, abs(study.objective_no_spring)),
+                study.unit,
+                detail="no spring minus the optimum; k = 0 lies inside the bounds",
+            )
+        )
+    solved = study.solver_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level", "exact")
+    checks.append(
+        at_least(
+            "solver converged",
+            1.0 if solved else 0.0,
+            1.0,
+            detail=f"status {study.solver_status}, {study.iterations} iterations",
+        )
+    )
+    enforce_checks(checks, args)
     print("[3/3] writing the record and the figure", flush=True)
     record = study.record()
+    record["self_checks"] = checks_record(checks)
     record["gait"] = {
         "source": gait.source,
         "side": gait.side,
@@ -142,8 +204,7 @@ def run(args: argparse.Namespace) -> int:
         "F0_N": [bounds.F0_min_N, bounds.F0_max_N],
         "F_max_N": bounds.F_max_N,
     }
-    json_path = out / "optimise.json"
-    json_path.write_text(json.dumps(record, indent=2) + "\n")
+    json_path = folder.write_text("optimise.json", json.dumps(record, indent=2) + "\n")
     ks, vals = objective_curve(study)
     curve = ObjectiveCurve(
         ks,
@@ -164,7 +225,7 @@ def run(args: argparse.Namespace) -> int:
         },
         F0_N=study.F0_N,
     )
-    png = plot_objective_curve(curve, out / "optimise.png")
+    png = folder.write_with("optimise.png", lambda tmp: plot_objective_curve(curve, tmp))
     u = study.unit
     print()
     print(f"objective: {study.objective} [{u}] over {gait.source} ({n} samples)")

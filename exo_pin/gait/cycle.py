@@ -253,12 +253,16 @@ def cycle_from_grf(
     tol = 1e-9 * max(1.0, abs(last))
     inside = [t for t in events[key] if first - tol <= t <= last + tol]
     if len(inside) < 2:
+        found = (
+            f"the GRF file's heel strikes: {', '.join(f'{t:.4f}' for t in events[key])} s"
+            if events[key]
+            else "the GRF file has none"
+        )
         raise gait_error(
             grf_path,
             key,
             f"{len(inside)} heel strike(s) of foot {side} inside the kinematics of {source} "
-            f"({first:g} s to {last:g} s; found {', '.join(f'{t:.4f}' for t in events[key])}"
-            f" s at {threshold_n:g} N): a cycle needs two",
+            f"({first:g} s to {last:g} s; {found} at {threshold_n:g} N): a cycle needs two",
         )
     method = f"{side} heel strikes from {Path(grf_path).name}, vertical force ≥ {threshold_n:g} N"
     return cycle_from_heel_strikes(
@@ -280,7 +284,9 @@ def whole_file_cycle(
         method: how the stride time was chosen (recorded).
         events_cycle: events as cycle fractions (e.g. from a ``.gcd``), scaled to seconds.
     """
-    events: dict[str, tuple[float, ...]] = {f"heel_strike_{side}": (0.0, period_s)}
+    events: dict[str, tuple[float, ...]] = {}
+    if not any(0.0 in v for k, v in (events_cycle or {}).items() if k.startswith("heel_strike")):
+        events[f"heel_strike_{side}"] = (0.0, period_s)  # the file does not say: assumed
     for name, fractions in (events_cycle or {}).items():
         events[name] = tuple(f * period_s for f in fractions)
     return GaitCycle(0.0, period_s, side, method, events)

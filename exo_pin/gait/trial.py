@@ -204,7 +204,10 @@ def default_gait_path() -> Path:
 def _checked_stride(stride_time_s: float) -> float:
     value = float(stride_time_s)
     if not math.isfinite(value) or value <= 0:
-        raise ParameterError(f"stride_time_s must be a positive time [s], however it is {value}")
+        raise ParameterError(
+            f"the stride time must be a positive time [s], however it is {value:g}",
+            options=("stride_time_s",),
+        )
     return value
 
 
@@ -300,7 +303,19 @@ def load_gait(
                 )
             cycle = cycle_from_grf(grf, measured.side, span, measured.source, grf_threshold_n)
     measured = _with_notes(measured, notes)
-    return map_to_model(measured, np.asarray(time_s, dtype=float), cycle), cycle
+    from .plausibility import check_sample_count, check_stride
+
+    if measured.time_is_cycle:
+        how = "given" if stride_time_s is not None else why
+        check_stride(cycle.period_s, measured.source, how, None)
+    else:
+        step = float(np.median(np.diff(measured.time))) if measured.time.size > 1 else None
+        check_stride(cycle.period_s, measured.source, f"cycle {cycle.method}", step)
+    trial = map_to_model(measured, np.asarray(time_s, dtype=float), cycle)
+    tol = 1e-9 * max(1.0, abs(cycle.end_s))
+    inside = (trial.time_s >= cycle.start_s - tol) & (trial.time_s <= cycle.end_s + tol)
+    check_sample_count(int(np.count_nonzero(inside)), measured.source, cycle)
+    return trial, cycle
 
 
 def _with_notes(measured: MeasuredGait, notes: Sequence[str]) -> MeasuredGait:

@@ -111,9 +111,19 @@ class Mechanism:
 def _read_loops(loops_path: Path, text: str | None = None) -> dict[str, Any]:
     if text is None:
         try:
-            text = loops_path.read_text()
+            text = loops_path.read_text(encoding="utf-8")
         except FileNotFoundError:
             raise ModelFileError(loops_path, "file", "loop declaration not found") from None
+        except IsADirectoryError:
+            raise ModelFileError(
+                loops_path, "file", "is a folder: give the .loops.json file"
+            ) from None
+        except UnicodeDecodeError:
+            raise ModelFileError(
+                loops_path, "file", "not a text file (binary?): expected a .loops.json"
+            ) from None
+        except OSError as exc:
+            raise ModelFileError(loops_path, "file", f"cannot be read ({exc.strerror})") from None
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -132,9 +142,17 @@ def _read_loops(loops_path: Path, text: str | None = None) -> dict[str, Any]:
 
 def _read_urdf(urdf_path: Path) -> str:
     try:
-        return urdf_path.read_text()
+        return urdf_path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ModelFileError(urdf_path, "file", "URDF not found") from None
+    except IsADirectoryError:
+        raise ModelFileError(urdf_path, "file", "is a folder: give the .urdf file") from None
+    except UnicodeDecodeError:
+        raise ModelFileError(
+            urdf_path, "file", "not a text file (binary?): expected a URDF"
+        ) from None
+    except OSError as exc:
+        raise ModelFileError(urdf_path, "file", f"cannot be read ({exc.strerror})") from None
 
 
 def _build_model(urdf_text: str, label: Path | str) -> pin.Model:

@@ -73,18 +73,18 @@ def format_summary(study: TorqueStudy) -> str:
         "",
         "torque the wearer supplies; change = with the spring against without; "
         "W+/W- = positive/negative work per cycle (with the spring)",
-        f"{'joint':<7}{'peak [N·m]':>12}{'no spring':>11}{'change':>9}"
-        f"{'RMS [N·m]':>12}{'no spring':>11}{'change':>9}{'W+ [J]':>9}{'W- [J]':>9}",
+        f"{'joint':<7} {'peak [N·m]':>11} {'no spring':>10} {'change':>8}"
+        f" {'RMS [N·m]':>11} {'no spring':>10} {'change':>8} {'W+ [J]':>8} {'W- [J]':>8}",
     ]
 
     def pct(v: float | None) -> str:
-        return "   n/a" if v is None else f"{v:+8.1f}%"
+        return "n/a" if v is None else f"{v:+.1f}%"
 
     for name, j in s.joints.items():
         lines.append(
-            f"{name:<7}{j.peak_Nm:>12.3f}{j.peak_nospring_Nm:>11.3f}{pct(j.peak_change_pct):>9}"
-            f"{j.rms_Nm:>12.3f}{j.rms_nospring_Nm:>11.3f}{pct(j.rms_change_pct):>9}"
-            f"{j.positive_work_J:>9.3f}{j.negative_work_J:>9.3f}"
+            f"{name:<7} {j.peak_Nm:>11.3f} {j.peak_nospring_Nm:>10.3f} {pct(j.peak_change_pct):>8}"
+            f" {j.rms_Nm:>11.3f} {j.rms_nospring_Nm:>10.3f} {pct(j.rms_change_pct):>8}"
+            f" {j.positive_work_J:>8.3f} {j.negative_work_J:>8.3f}"
         )
     lines += [
         "",

@@ -17,7 +17,7 @@ import numpy as np
 from ..dynamics.inverse import Trajectory
 from ..dynamics.leg_torques import TorqueResult, leg_torques
 from ..dynamics.spring import SpringLaw
-from ..errors import ParameterError
+from ..errors import ClosureError, ParameterError
 from ..gait import GaitCycle, GaitFit, GaitTrial, default_gait_path, fit_gait, load_gait
 from ..gait.fit_record import is_fit_record, read_fit_record
 from ..mechanism.leg import Leg, load_leg
@@ -27,6 +27,7 @@ from .summary import TorqueSummary, summarise
 __all__ = [
     "DEFAULT_SAMPLES",
     "JOINTS",
+    "MIN_SAMPLES",
     "GaitInput",
     "TorqueStudy",
     "load_gait_input",
@@ -36,6 +37,8 @@ __all__ = [
 
 JOINTS = HUMAN_JOINTS
 DEFAULT_SAMPLES = 100
+MIN_SAMPLES = 20
+"""Fewest samples per cycle: below it the quadratures (work, spring energy) are too coarse."""
 """Samples per gait cycle (the study samples every 0.02 s: ~55 per 1.1 s stride)."""
 
 
@@ -89,8 +92,12 @@ def load_gait_input(
 
 def sample_cycle(fit: GaitFit, n_samples: int = DEFAULT_SAMPLES) -> Trajectory:
     """``θ, θ̇, θ̈`` of the fit at ``n_samples`` uniform times over one period ``[0, T)``."""
-    if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) or n_samples < 8:
-        raise ParameterError(f"n_samples must be an integer >= 8, however it is {n_samples!r}")
+    integer = isinstance(n_samples, int | np.integer) and not isinstance(n_samples, bool)
+    if not integer or n_samples < MIN_SAMPLES:
+        raise ParameterError(
+            f"n_samples must be an integer >= {MIN_SAMPLES}, however it is {n_samples!r}",
+            options=("n_samples",),
+        )
     t = np.arange(int(n_samples)) * fit.period_s / int(n_samples)
     th, dth, ddth = fit.evaluate(t)
     return Trajectory(t, th, dth, ddth, source=Path(str(fit.source)).name)
@@ -133,6 +140,22 @@ def run_torque_study(
             mech.params.k_N_per_mm, mech.params.F0_N, mech.reference_length_m
         )
     traj = sample_cycle(gait.fit, n_samples)
-    result = leg_torques(mech, traj, spring, check_limits=check_stroke)
+    try:
+        result = leg_torques(mech, traj, spring, check_limits=check_stroke)
+    except ClosureError as exc:
+        raise _in_file_time(exc, gait) from None
     summary = summarise(result, gait.fit.period_s, mech.params.stroke_m)
     return TorqueStudy(gait, mech, result, summary)
+
+
+def _in_file_time(exc: ClosureError, gait: GaitInput) -> ClosureError:
+    """The same error, its time told in the gait file's time (the cycle starts at its start)."""
+    t = getattr(exc, "time_s", None)
+    if t is None or gait.cycle is None:
+        return exc
+    name = Path(str(gait.source)).name
+    if gait.cycle.method.startswith("whole normalised"):
+        where = f"at {100 * float(t) / gait.cycle.period_s:.1f} % of the cycle of {name}"
+    else:
+        where = f"at t = {gait.cycle.start_s + float(t):.4f} s of {name}"
+    return type(exc)(exc.angles_deg, exc.condition, where)
