@@ -34,7 +34,7 @@ from .id_setup import IDSetup, read_setup, setup_from_options
 from .storage import Storage, coordinate_label, read_storage
 
 if TYPE_CHECKING:
-    from .osim import HumanModel
+    from .osim import HumanModel, PointLoad
 
 __all__ = [
     "IDSetup",
@@ -273,7 +273,7 @@ def run_inverse_dynamics(
 
 def _point_loads(
     loads: ExternalLoads, hm: HumanModel, times: np.ndarray, q: np.ndarray
-) -> list[tuple[object, ...]]:
+) -> list[tuple[PointLoad, ...]]:
     """The loads at every frame as ``PointLoad``s in ground (body poses where needed)."""
     from .osim import PointLoad
 

@@ -23,6 +23,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..errors import MountError
+from ..human.osim import HumanModel
 from ..mechanism.params import LegParams
 from .mount import Mount
 
@@ -80,7 +81,7 @@ class WearerModel:
         device: whether the device is on (``False``: only the load is added).
     """
 
-    human: object
+    human: HumanModel
     mount: Mount
     params: LegParams
     model: pin.Model
@@ -137,7 +138,7 @@ def _local(oMf: pin.SE3, p_world: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def build_wearer(
-    human: object,
+    human: HumanModel,
     mount: Mount,
     params: LegParams,
     *,
@@ -162,12 +163,12 @@ def build_wearer(
             cannot be assembled at the reference pose.
     """
     hm = human
-    body_frame: dict[str, int] = hm.body_frame  # type: ignore[attr-defined]
-    names = {c.name for c in hm.coordinates}  # type: ignore[attr-defined]
-    mount.check_against(set(body_frame), names, str(hm.path))  # type: ignore[attr-defined]
+    body_frame: dict[str, int] = hm.body_frame
+    names = {c.name for c in hm.coordinates}
+    mount.check_against(set(body_frame), names, str(hm.path))
     load = mount.load_kg if load_kg is None else mount.with_load(load_kg).load_kg
 
-    model = pin.Model(hm.model)  # type: ignore[attr-defined]
+    model = pin.Model(hm.model)
     nv_human = model.nv
     # the "added" model: same tree, human inertias removed
     added = pin.Model(model)
@@ -176,8 +177,8 @@ def build_wearer(
 
     data = model.createData()
     q0 = np.zeros(model.nq)  # replaced below
-    zero = np.zeros(len(hm.coordinates))  # type: ignore[attr-defined]
-    q_ref, _, _, _ = hm.pin_state_into(model, zero, zero, zero)  # type: ignore[attr-defined]
+    zero = np.zeros(len(hm.coordinates))
+    q_ref, _, _, _ = hm.pin_state_into(model, zero, zero, zero)
     q0[:] = q_ref
     pin.framesForwardKinematics(model, data, q0)
 

@@ -21,6 +21,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..dynamics.spring import SpringLaw
+from ..human.osim import PointLoad
 from .device import WearerModel
 from .motion import WearerMotion
 
@@ -44,7 +45,7 @@ class WearerMoments:
 
 
 def external_forces(
-    model: pin.Model, data: pin.Data, body_frame: dict[str, int], loads: Sequence[object]
+    model: pin.Model, data: pin.Data, body_frame: dict[str, int], loads: Sequence[PointLoad]
 ) -> pin.StdVec_Force:
     """Point loads (force, point and torque in ground) as per-joint forces in joint frames.
 
@@ -54,10 +55,10 @@ def external_forces(
     for _ in range(model.njoints):
         fext.append(pin.Force.Zero())
     for load in loads:
-        f = np.asarray(load.force, float)  # type: ignore[attr-defined]
-        p = np.asarray(load.point, float)  # type: ignore[attr-defined]
-        m = np.asarray(load.torque, float) + np.cross(p, f)  # type: ignore[attr-defined]
-        j = model.frames[body_frame[load.body]].parentJoint  # type: ignore[attr-defined]
+        f = np.asarray(load.force, float)
+        p = np.asarray(load.point, float)
+        m = np.asarray(load.torque, float) + np.cross(p, f)
+        j = model.frames[body_frame[load.body]].parentJoint
         fext[j] = fext[j] + data.oMi[j].actInv(pin.Force(f, m))
     return fext
 
@@ -65,7 +66,7 @@ def external_forces(
 def wearer_moments(
     wm: WearerModel,
     motion: WearerMotion,
-    loads: Sequence[Sequence[object]],
+    loads: Sequence[Sequence[PointLoad]],
     spring: dict[str, SpringLaw] | None = None,
 ) -> WearerMoments:
     """The wearer's generalized forces for every frame of ``motion``.
@@ -80,7 +81,7 @@ def wearer_moments(
     model = wm.model
     data = model.createData()
     T = len(motion.time_s)
-    n = len(hm.coordinates)  # type: ignore[attr-defined]
+    n = len(hm.coordinates)
     u = np.zeros((T, n))
     pas = wm.passive_idx
     lam_all = np.zeros((T, len(pas)))
@@ -88,7 +89,7 @@ def wearer_moments(
     for i in range(T):
         q, v, a = motion.q[i], motion.v[i], motion.a[i]
         pin.forwardKinematics(model, data, q)
-        fext = external_forces(model, data, hm.body_frame, loads[i])  # type: ignore[attr-defined]
+        fext = external_forces(model, data, hm.body_frame, loads[i])
         tau = np.array(pin.rnea(model, data, q, v, a, fext))
         if len(pas):
             for s, leg in wm.legs.items():

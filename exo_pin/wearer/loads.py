@@ -18,6 +18,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..errors import WearerError
+from ..human.osim import PointLoad
 from .device import WearerModel
 from .motion import WearerMotion
 
@@ -40,7 +41,7 @@ class AugmentedLoads:
         uncarried: frames where no foot was in contact (the added wrench is then not carried).
     """
 
-    loads: list[list[object]]
+    loads: list[list[PointLoad]]
     added_wrench: NDArray[np.float64]
     shares: dict[str, NDArray[np.float64]]
     cop_shift_m: dict[str, NDArray[np.float64]]
@@ -70,7 +71,7 @@ def _vertical_axis(gravity: NDArray[np.float64]) -> int:
 
 def augment(
     wm: WearerModel,
-    loads: Sequence[Sequence[object]],
+    loads: Sequence[Sequence[PointLoad]],
     wrench: NDArray[np.float64],
     time_s: NDArray[np.float64] | None = None,
 ) -> AugmentedLoads:
@@ -79,18 +80,18 @@ def augment(
     The foot loads are those applied to the mount's foot bodies; other loads pass unchanged.
     """
     hm = wm.human
-    up = _vertical_axis(np.asarray(hm.gravity))  # type: ignore[attr-defined]
+    up = _vertical_axis(np.asarray(hm.gravity))
     feet = {sm.foot for sm in wm.mount.sides.values()}
     # every measured load on a foot body (a foot may carry several plates' loads)
     T = len(loads)
-    bodies = sorted({ld.body for fr in loads for ld in fr if ld.body in feet})  # type: ignore[attr-defined]
+    bodies = sorted({ld.body for fr in loads for ld in fr if ld.body in feet})
     shares = {b: np.zeros(T) for b in bodies}
     shift = {b: np.zeros(T) for b in bodies}
-    new: list[list[object]] = []
+    new: list[list[PointLoad]] = []
     uncarried = []
     for i, frame in enumerate(loads):
         vert = np.array(
-            [max(float(np.asarray(ld.force)[up]), 0.0) if ld.body in feet else 0.0 for ld in frame]  # type: ignore[attr-defined]
+            [max(float(np.asarray(ld.force)[up]), 0.0) if ld.body in feet else 0.0 for ld in frame]
         )
         vert[vert < CONTACT_N] = 0.0
         total = float(vert.sum())
@@ -106,9 +107,9 @@ def augment(
                 out.append(ld)
                 continue
             s = fz / total
-            f = np.asarray(ld.force, float)  # type: ignore[attr-defined]
-            p = np.asarray(ld.point, float)  # type: ignore[attr-defined]
-            m = np.cross(p, f) + np.asarray(ld.torque, float)  # type: ignore[attr-defined]
+            f = np.asarray(ld.force, float)
+            p = np.asarray(ld.point, float)
+            m = np.cross(p, f) + np.asarray(ld.torque, float)
             f2 = f + s * W_f
             m2 = m + s * W_m
             # the new centre of pressure on the plate's plane (height p[up]), free moment about up
@@ -131,9 +132,9 @@ def augment(
                 t2 = sol[2] * e
             else:
                 t2 = m2 - np.cross(p2, f2)
-            shares[ld.body][i] += s  # type: ignore[attr-defined]
-            shift[ld.body][i] = float(np.linalg.norm(p2 - p))  # type: ignore[attr-defined]
-            out.append(replace(ld, force=f2, point=p2, torque=t2))  # type: ignore[type-var]
+            shares[ld.body][i] += s
+            shift[ld.body][i] = float(np.linalg.norm(p2 - p))
+            out.append(replace(ld, force=f2, point=p2, torque=t2))
         new.append(out)
     if uncarried and time_s is not None and len(uncarried) == T:
         raise WearerError(

@@ -45,6 +45,7 @@ from ..export.tree import num as _num
 from ..export.tree import principal_moments as _principal_moments
 from ..export.tree import set_pose as _set_pose
 from ..export.tree import vec as _vec
+from ..human.osim import PointLoad
 from .device import WearerModel
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -159,7 +160,7 @@ def wearer_to_mjcf(
     )
     ET.SubElement(option, "flag", contact="disable")
     worldbody = ET.SubElement(root, "worldbody")
-    named = set(wm.human.body_frame.values())  # type: ignore[attr-defined]
+    named = set(wm.human.body_frame.values())
     pins = {f for _, a, b in loop_sites(wm) for f in (a, b)}
     site_frames = [
         fid
@@ -260,7 +261,7 @@ def write_wearer_mjcf(
         ExportError: the file exists and ``overwrite`` is false, or it is the wearer's model.
     """
     path = Path(path)
-    src = Path(str(wm.human.path))  # type: ignore[attr-defined]
+    src = Path(str(wm.human.path))
     if src.exists() and path.resolve() == src.resolve():
         raise ExportError(f"{path} is the wearer's model file; choose another file name")
     if path.exists() and not overwrite:
@@ -299,7 +300,7 @@ def mujoco_wearer_moments(
     mjcf: str | mujoco.MjModel,
     wm: WearerModel,
     motion: WearerMotion,
-    loads: Sequence[Sequence[object]],
+    loads: Sequence[Sequence[PointLoad]],
     *,
     spring_force_N: dict[str, NDArray[np.float64]] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -332,7 +333,7 @@ def mujoco_wearer_moments(
     # a ground load acts on the MuJoCo body that carries its human body's site
     bodies = {
         b: int(m.site_bodyid[_id(m, mujoco.mjtObj.mjOBJ_SITE, model.frames[f].name)])
-        for b, f in wm.human.body_frame.items()  # type: ignore[attr-defined]
+        for b, f in wm.human.body_frame.items()
         if model.frames[f].parentJoint != 0
     }
     pins = [
@@ -357,10 +358,10 @@ def mujoco_wearer_moments(
         mujoco.mj_comPos(m, d)
         d.xfrc_applied[:] = 0.0
         for ld in loads[i]:
-            bid = bodies[ld.body]  # type: ignore[attr-defined]
-            f = np.asarray(ld.force, float)  # type: ignore[attr-defined]
-            p = np.asarray(ld.point, float)  # type: ignore[attr-defined]
-            t = np.asarray(ld.torque, float)  # type: ignore[attr-defined]
+            bid = bodies[ld.body]
+            f = np.asarray(ld.force, float)
+            p = np.asarray(ld.point, float)
+            t = np.asarray(ld.torque, float)
             d.xfrc_applied[bid, :3] += f
             d.xfrc_applied[bid, 3:] += t + np.cross(p - d.xipos[bid], f)
         mujoco.mj_inverse(m, d)

@@ -172,13 +172,13 @@ def follow(
     A = np.zeros((T, model.nv))
     nc = 4 * len(wm.legs)
     Cs = np.zeros((T, nc, model.nv))
-    Js = np.zeros((T, model.nv, len(hm.coordinates)))  # type: ignore[attr-defined]
+    Js = np.zeros((T, model.nv, len(hm.coordinates)))
     pas = wm.passive_idx
     act = np.setdiff1d(np.arange(model.nv), pas)
     worst = 0.0
-    names = coordinate_names or tuple(c.name for c in hm.coordinates)  # type: ignore[attr-defined]
+    names = coordinate_names or tuple(c.name for c in hm.coordinates)
     for i in range(T):
-        q, v, a, J = hm.pin_state_into(model, coords_q[i], coords_v[i], coords_a[i])  # type: ignore[attr-defined]
+        q, v, a, J = hm.pin_state_into(model, coords_q[i], coords_v[i], coords_a[i])
         Js[i] = J
         q = np.array(q, dtype=float)
         v = np.array(v, dtype=float)

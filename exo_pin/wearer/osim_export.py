@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ExportError
+from ..human.osim import PointLoad
 from .device import WearerModel
 
 __all__ = [
@@ -85,8 +86,8 @@ def device_parts(wm: WearerModel) -> list[DevicePart]:
             f"the OpenSim export holds the device's front chain only, but the rear chain has "
             f"mass ({listed}); expected 0 kg for each of {', '.join(REAR_MASSES)}"
         )
-    zero = np.zeros(wm.human.n)  # type: ignore[attr-defined]
-    pose = wm.human.body_placements(zero)  # type: ignore[attr-defined]
+    zero = np.zeros(wm.human.n)
+    pose = wm.human.body_placements(zero)
     parts: list[DevicePart] = []
 
     def add(name: str, body: str, mass: float, a: NDArray, b: NDArray) -> None:
@@ -132,7 +133,7 @@ def wearer_osim_text(wm: WearerModel) -> str:
         ExportError: the wearer's file is not an OpenSim 4 model (no ``BodySet``/``JointSet``
             under ``Model``), a part's name is taken, or the rear chain has mass.
     """
-    path = Path(str(wm.human.path))  # type: ignore[attr-defined]
+    path = Path(str(wm.human.path))
     tree = ET.parse(path)
     model = tree.getroot().find("Model")
     bodyset = model.find("BodySet/objects") if model is not None else None
@@ -165,7 +166,7 @@ def wearer_osim_text(wm: WearerModel) -> str:
 def write_wearer_osim(wm: WearerModel, path: str | Path, *, overwrite: bool = False) -> Path:
     """Write :func:`wearer_osim_text` to ``path`` (never over the wearer's own file)."""
     path = Path(path)
-    src = Path(str(wm.human.path))  # type: ignore[attr-defined]
+    src = Path(str(wm.human.path))
     if path.resolve() == src.resolve():
         raise ExportError(f"{path} is the wearer's model file; choose another file name")
     if path.exists() and not overwrite:
@@ -176,13 +177,13 @@ def write_wearer_osim(wm: WearerModel, path: str | Path, *, overwrite: bool = Fa
     return path
 
 
-def _load_bodies(loads: Sequence[Sequence[object]]) -> list[str]:
+def _load_bodies(loads: Sequence[Sequence[PointLoad]]) -> list[str]:
     """The body of each load column, the same at every frame."""
     if not loads:
         raise ExportError("no frames of ground loads to write")
-    bodies = [ld.body for ld in loads[0]]  # type: ignore[attr-defined]
+    bodies = [ld.body for ld in loads[0]]
     for i, frame in enumerate(loads):
-        got = [ld.body for ld in frame]  # type: ignore[attr-defined]
+        got = [ld.body for ld in frame]
         if got != bodies:
             raise ExportError(
                 f"frame {i}: the loads act on {got}, but frame 0's on {bodies}: every frame "
@@ -196,7 +197,7 @@ def _prefixes(bodies: Sequence[str]) -> list[str]:
 
 
 def grf_mot_text(
-    time_s: NDArray[np.float64], loads: Sequence[Sequence[object]], name: str = "exo_grf"
+    time_s: NDArray[np.float64], loads: Sequence[Sequence[PointLoad]], name: str = "exo_grf"
 ) -> str:
     """The loads as an OpenSim GRF storage: per load ``<body>_<k>_force_v{x,y,z}``,
     ``…_force_p{x,y,z}`` and ``…_torque_{x,y,z}``, all in ground, full precision.
@@ -217,7 +218,7 @@ def grf_mot_text(
     for t, frame in zip(time_s, loads, strict=True):
         row = [float(t)]
         for ld in frame:
-            for x in (ld.force, ld.point, ld.torque):  # type: ignore[attr-defined]
+            for x in (ld.force, ld.point, ld.torque):
                 row += [float(v) for v in np.asarray(x, float)]
         if not np.all(np.isfinite(row)):
             raise ExportError(f"t = {t:.6f} s: non-finite ground load values: refusing to write")
@@ -226,7 +227,7 @@ def grf_mot_text(
     return "\n".join([*head, "endheader", "\t".join(labels), *rows]) + "\n"
 
 
-def external_loads_text(loads: Sequence[Sequence[object]], datafile: str) -> str:
+def external_loads_text(loads: Sequence[Sequence[PointLoad]], datafile: str) -> str:
     """The ``ExternalLoads`` document for :func:`grf_mot_text`'s columns (all in ground)."""
     bodies = _load_bodies(loads)
     doc = ET.Element("OpenSimDocument", Version="40000")
@@ -253,7 +254,7 @@ def external_loads_text(loads: Sequence[Sequence[object]], datafile: str) -> str
 def write_external_loads(
     xml_path: str | Path,
     time_s: NDArray[np.float64],
-    loads: Sequence[Sequence[object]],
+    loads: Sequence[Sequence[PointLoad]],
     *,
     overwrite: bool = False,
 ) -> tuple[Path, Path]:

@@ -31,7 +31,7 @@ PNG_SPRING_MOMENT = "wearer_spring_moments.png"
 
 def _unit(study: WearerStudy, i: int) -> str:
     hm = study.conditions["noexo"].model.human
-    return "N·m" if hm.coordinates[i].motion_type != "translational" else "N"  # type: ignore[attr-defined]
+    return "N·m" if hm.coordinates[i].motion_type != "translational" else "N"
 
 
 def _label(study: WearerStudy, i: int) -> str:
@@ -112,7 +112,7 @@ def checks(study: WearerStudy) -> dict[str, Any]:
     out: dict[str, Any] = {}
     out["loop_residual_m"] = max(c.motion.residual_m for c in study.conditions.values())
     hm = study.conditions["noexo"].model.human
-    pelvis = [i for i, c in enumerate(hm.coordinates) if c.joint == hm.coordinates[0].joint]  # type: ignore[attr-defined]
+    pelvis = [i for i, c in enumerate(hm.coordinates) if c.joint == hm.coordinates[0].joint]
     ref = study.u("noexo")[:, pelvis]
     grow = {}
     for c, cond in study.conditions.items():

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from ..design.fixed_geometry import DesignBounds
 from ..errors import ParameterError
+from ..human.osim import HumanModel, PointLoad
 from ..mechanism.params import LegParams
 from .device import build_wearer
 from .loads import added_wrench, augment
@@ -139,14 +140,14 @@ def _sensitivity(p: WearerDesignProblem, objective: str, k: float, f0: float) ->
 
 
 def optimise_for_wearer(
-    human: object,
+    human: HumanModel,
     mount: Mount,
     params: LegParams,
     time_s: NDArray[np.float64],
     q: NDArray[np.float64],
     v: NDArray[np.float64],
     a: NDArray[np.float64],
-    loads: Sequence[Sequence[object]],
+    loads: Sequence[Sequence[PointLoad]],
     *,
     load_kg: float,
     objective: str = "rms",

@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 from ..design.fixed_geometry import DesignBounds
 from ..dynamics.spring import SpringLaw
 from ..errors import ParameterError
+from ..human.osim import PointLoad
 from .device import WearerModel
 from .inverse import wearer_moments
 from .motion import WearerMotion
@@ -144,7 +145,7 @@ def objective_of(
 def design_problem(
     wm: WearerModel,
     motion: WearerMotion,
-    loads: list[list[object]],
+    loads: list[list[PointLoad]],
     speed: NDArray[np.float64],
     columns: tuple[int, ...],
     bounds: DesignBounds,
@@ -174,7 +175,7 @@ def design_problem(
         L = motion.q[:, leg.q_idx[3]]
         x.append(leg.L_ref_m - L)
         ok = ok and bool(np.all((L >= lo_s - 1e-12) & (L <= hi_s + 1e-12)))
-    names = tuple(c.name for c in wm.human.coordinates)  # type: ignore[attr-defined]
+    names = tuple(c.name for c in wm.human.coordinates)
     return WearerDesignProblem(
         time_s=np.asarray(motion.time_s, float),
         coordinates=tuple(names[i] for i in cols),

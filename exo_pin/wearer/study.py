@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..dynamics.spring import SpringLaw
+from ..human.osim import HumanModel, PointLoad
 from ..mechanism.params import LegParams
 from .device import WearerModel, build_wearer
 from .inverse import WearerMoments, wearer_moments
@@ -100,7 +101,7 @@ def run_condition(
     q: NDArray[np.float64],
     v: NDArray[np.float64],
     a: NDArray[np.float64],
-    loads: Sequence[Sequence[object]],
+    loads: Sequence[Sequence[PointLoad]],
     spring: dict[str, SpringLaw] | None,
     *,
     source: str,
@@ -118,14 +119,14 @@ def run_condition(
 
 
 def run_wearer_study(
-    human: object,
+    human: HumanModel,
     mount: Mount,
     params: LegParams,
     time_s: NDArray[np.float64],
     q: NDArray[np.float64],
     v: NDArray[np.float64],
     a: NDArray[np.float64],
-    loads: Sequence[Sequence[object]],
+    loads: Sequence[Sequence[PointLoad]],
     *,
     spring: SpringSetting,
     load_kg: float | None = None,
@@ -175,7 +176,7 @@ def run_wearer_study(
             motion=nospring.motion,
             augmented=nospring.loads,
         )
-    names = tuple(c.name for c in human.coordinates)  # type: ignore[attr-defined]
+    names = tuple(c.name for c in human.coordinates)
     return WearerStudy(
         time_s=np.asarray(time_s, float),
         coordinates=names,

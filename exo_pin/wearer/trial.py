@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from ..errors import WearerError
 from ..human.id_setup import IDSetup, read_setup
 from ..human.id_tool import InverseDynamicsResult, _point_loads, run_inverse_dynamics
-from ..human.osim import HumanModel, load_osim
+from ..human.osim import HumanModel, PointLoad, load_osim
 
 __all__ = ["WearerTrial", "load_trial"]
 
@@ -34,7 +34,7 @@ class WearerTrial:
 
     human: HumanModel
     id_result: InverseDynamicsResult
-    loads: list[tuple[object, ...]]
+    loads: list[tuple[PointLoad, ...]]
     source: str
 
     @property
