@@ -230,6 +230,17 @@ def test_mount_errors_name_the_file_and_the_body(human, tmp_path):
         load_mount().with_load(2000)
 
 
+def test_unreadable_mount_file_names_the_file(tmp_path):
+    bad = tmp_path / "mount.toml"
+    bad.write_bytes(b'[base]\nbody = "\xff\xfe"\n')
+    with pytest.raises(MountError, match=r"mount.toml: file: cannot be read .*not UTF-8"):
+        load_mount(bad)
+    with pytest.raises(MountError, match=r"mount.toml: file: not found"):
+        load_mount(tmp_path / "missing" / "mount.toml")
+    with pytest.raises(MountError, match=r": file: cannot be read as a TOML text file"):
+        load_mount(tmp_path)
+
+
 def test_rear_chain_that_cannot_close_names_time_and_coordinates(human, rng):
     t, q, v, a = _motion(human, rng, T=4)
     p = load_params().replace(l5_mm=200.0)

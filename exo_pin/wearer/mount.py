@@ -149,6 +149,11 @@ def _point(path: str, key: str, value: object, n: int) -> tuple[float, ...]:
     return out
 
 
+def _point3(path: str, key: str, value: object) -> tuple[float, float, float]:
+    x, y, z = _point(path, key, value, 3)
+    return (x, y, z)
+
+
 def _sign(path: str, key: str, value: object) -> float:
     s = _number(path, key, value)
     if s not in (1.0, -1.0):
@@ -187,14 +192,17 @@ def parse_mount(data: dict[str, Any], path: str) -> Mount:
         sec = f"side.{side}"
         sides[side] = SideMount(
             side=side,
-            **{
-                k: _text(path, t, sec, k) for k in ("thigh", "shank", "foot", "toe", "ankle_centre")
-            },
-            **{k: _text(path, t, sec, k) for k in ("hip", "knee", "ankle")},
-            **{
-                k: _sign(path, f"[{sec}] {k}", t.get(k, d))
-                for k, d in (("hip_sign", 1), ("knee_sign", -1), ("ankle_sign", 1))
-            },
+            thigh=_text(path, t, sec, "thigh"),
+            shank=_text(path, t, sec, "shank"),
+            foot=_text(path, t, sec, "foot"),
+            toe=_text(path, t, sec, "toe"),
+            ankle_centre=_text(path, t, sec, "ankle_centre"),
+            hip=_text(path, t, sec, "hip"),
+            knee=_text(path, t, sec, "knee"),
+            ankle=_text(path, t, sec, "ankle"),
+            hip_sign=_sign(path, f"[{sec}] hip_sign", t.get("hip_sign", 1)),
+            knee_sign=_sign(path, f"[{sec}] knee_sign", t.get("knee_sign", -1)),
+            ankle_sign=_sign(path, f"[{sec}] ankle_sign", t.get("ankle_sign", 1)),
         )
     if not sides:
         raise MountError(path, "[side]", "no side: give [side.r] and/or [side.l]")
@@ -208,7 +216,7 @@ def parse_mount(data: dict[str, Any], path: str) -> Mount:
         waist_sign=_sign(path, "[waist] sign", waist.get("sign", -1)),
         load_body=_text(path, load, "load", "body"),
         load_kg=_load(path, "[load] mass_kg", load.get("mass_kg", 20.0)),
-        load_point_m=tuple(_point(path, "[load] point_m", load.get("point_m"), 3)),  # type: ignore[arg-type]
+        load_point_m=_point3(path, "[load] point_m", load.get("point_m")),
         sides=sides,
     )
 
@@ -231,9 +239,13 @@ def load_mount(path: str | Path | None = None) -> Mount:
             text = p.read_text()
         except FileNotFoundError:
             raise MountError(label, "file", "not found") from None
-        except (IsADirectoryError, UnicodeDecodeError, PermissionError) as exc:
+        except (IsADirectoryError, PermissionError) as exc:
             raise MountError(
                 label, "file", f"cannot be read as a TOML text file ({exc.strerror or exc})"
+            ) from None
+        except UnicodeDecodeError as exc:
+            raise MountError(
+                label, "file", f"cannot be read as a TOML text file (not UTF-8: {exc})"
             ) from None
     try:
         data = tomllib.loads(text)
