@@ -314,7 +314,7 @@ def _add_rear_chain(
     u3 = _local(oMbase, A3)[:2] - _local(oMbase, O)[:2]
     u5 = _local(oMbase, A5)[:2] - _local(oMbase, O)[:2]
     A6 = circle_branch(u3[None, :], l4, l5)
-    if A6 is None or not np.all(np.isfinite(A6)):
+    if not np.all(np.isfinite(A6)):
         raise MountError(
             "<mount>",
             f"side {side}",
@@ -377,7 +377,7 @@ def _add_rear_chain(
     return ids[0][0], ids[0][1], ids[0][2], L_ref
 
 
-def circle_branch(u3: NDArray[np.float64], l4: float, l5: float) -> NDArray[np.float64] | None:
+def circle_branch(u3: NDArray[np.float64], l4: float, l5: float) -> NDArray[np.float64]:
     """``A6`` on circles ``(0, l4)`` and ``(u3, l5)`` on the assembled branch (behind the knee).
 
     ``u3`` has shape ``(n, 2)`` in the device plane (x forward, y up). Rows whose circles do not
@@ -391,4 +391,4 @@ def circle_branch(u3: NDArray[np.float64], l4: float, l5: float) -> NDArray[np.f
         h = np.where(h2 >= 0.0, np.sqrt(np.maximum(h2, 0.0)), np.nan)
     base = u3 * (a / d)[:, None]
     perp = np.stack([-u3[:, 1], u3[:, 0]], axis=1) / d[:, None]
-    return base - h[:, None] * perp
+    return np.asarray(base - h[:, None] * perp, dtype=float)

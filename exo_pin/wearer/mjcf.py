@@ -303,7 +303,7 @@ def mujoco_wearer_moments(
     loads: Sequence[Sequence[PointLoad]],
     *,
     spring_force_N: dict[str, NDArray[np.float64]] | None = None,
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+) -> tuple[NDArray[np.float64], float]:
     """The wearer's generalized forces from MuJoCo's ``mj_inverse``, frame by frame.
 
     At each frame ``qpos, qvel, qacc`` are the motion's; the ground loads (force, point and

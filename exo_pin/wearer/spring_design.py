@@ -259,7 +259,7 @@ def _qp2(piece: _Piece) -> NDArray[np.float64] | None:
     H, g = A.T @ A, -A.T @ y
     cands: list[NDArray[np.float64]] = []
     if abs(np.linalg.det(H)) > 1e-14 * max(1.0, float(np.trace(H))) ** 2:
-        cands.append(np.linalg.solve(H, g))
+        cands.append(np.asarray(np.linalg.solve(H, g), dtype=float))
     for i in range(len(d)):
         n_ = C[i]
         t = np.array([-n_[1], n_[0]])
@@ -270,7 +270,7 @@ def _qp2(piece: _Piece) -> NDArray[np.float64] | None:
     for i, j in itertools.combinations(range(len(d)), 2):
         M = C[[i, j]]
         if abs(np.linalg.det(M)) > 1e-12 * float(np.sum(M * M)):
-            cands.append(np.linalg.solve(M, d[[i, j]]))
+            cands.append(np.asarray(np.linalg.solve(M, d[[i, j]]), dtype=float))
     best, best_val = None, math.inf
     for z in cands:
         if _feasible(C, d, z):
