@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from ._args import number_arg
 
@@ -125,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
     summ = summary(study, events, hm.total_mass)
     chk = checks(study)
     exo = study.exo
-    legs = {}
+    legs: dict[str, dict[str, Any]] = {}
     for s, leg in exo.model.legs.items():
         L = exo.motion.cs_length_m[s]
         lo, hi = leg.lengths["l7"], leg.lengths["l6"] + leg.lengths["l7"]
@@ -169,13 +170,13 @@ def run(args: argparse.Namespace) -> int:
     print("assumptions:")
     for a in study.assumptions:
         print(f"  - {a}")
-    for s, leg in legs.items():
+    for s, used in legs.items():
         print(
             f"device leg {s}: lengths "
-            f"{', '.join(f'{k} {v:.1f}' for k, v in leg['lengths_used_mm'].items())} mm; "
-            f"CS L {leg['L_range_mm'][0]:.1f}–{leg['L_range_mm'][1]:.1f} mm "
-            f"(L_ref {leg['L_ref_mm']:.1f}), "
-            f"outside the stroke {100 * leg['out_of_stroke_fraction']:.1f} % of frames"
+            f"{', '.join(f'{k} {v:.1f}' for k, v in used['lengths_used_mm'].items())} mm; "
+            f"CS L {used['L_range_mm'][0]:.1f}–{used['L_range_mm'][1]:.1f} mm "
+            f"(L_ref {used['L_ref_mm']:.1f}), "
+            f"outside the stroke {100 * used['out_of_stroke_fraction']:.1f} % of frames"
         )
     print("self-checks:")
     print(f"  loop residual (in-plane pins): {chk['loop_residual_m']:.2e} m")

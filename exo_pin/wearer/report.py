@@ -114,11 +114,13 @@ def checks(study: WearerStudy) -> dict[str, Any]:
     hm = study.conditions["noexo"].model.human
     pelvis = [i for i, c in enumerate(hm.coordinates) if c.joint == hm.coordinates[0].joint]
     ref = study.u("noexo")[:, pelvis]
-    grow = {}
-    for c, cond in study.conditions.items():
+    grow: dict[str, float] = {}
+    for name, cond in study.conditions.items():
         uncarried = cond.loads.uncarried
         ok = np.setdiff1d(np.arange(len(study.time_s)), uncarried)
-        grow[c] = float(np.abs(cond.moments.u[ok][:, pelvis] - ref[ok]).max()) if ok.size else 0.0
+        grow[name] = (
+            float(np.abs(cond.moments.u[ok][:, pelvis] - ref[ok]).max()) if ok.size else 0.0
+        )
     out["pelvis_residual_change_max"] = grow
     out["frames_without_contact"] = int(
         max(len(c.loads.uncarried) for c in study.conditions.values())
