@@ -70,7 +70,7 @@ def ipopt_optimum(
     f = f0 + k_mm * 1000.0 * ca.DM(p.x_m)  # (S, T)
     if p.compression_only:
         f = _smooth_pos(f, FORCE_SMOOTHING_N) if smooth else ca.fmax(f, 0)
-    u = ca.DM(p.u_b)
+    u = ca.SX(ca.DM(p.u_b))  # symbolic from here on (SX + DM is SX)
     for s in range(p.g.shape[0]):
         u = u + ca.repmat(f[s, :].T, 1, p.g.shape[2]) * ca.DM(p.g[s])
     x_min, x_max = float(p.x_m.min()), float(p.x_m.max())
@@ -92,8 +92,8 @@ def ipopt_optimum(
                 ca.repmat(ca.DM(p.dt_weights), 1, pw.shape[1]) * _smooth_pos(pw, WORK_SMOOTHING_W)
             )
         )
-    nlp = {"x": ca.vertcat(*z), "f": obj, "g": ca.vertcat(*g)}
-    opts = {
+    nlp: dict[str, ca.SX] = {"x": ca.vertcat(*z), "f": obj, "g": ca.vertcat(*g)}
+    opts: dict[str, str | int | float | bool] = {
         "ipopt.print_level": 5,
         "print_time": False,
         "ipopt.sb": "yes",
@@ -115,9 +115,11 @@ def ipopt_optimum(
     peak0 = float(np.max(np.abs(p.u_b)))
     for k0, f00 in starts:
         x0 = [k0, f00] + ([peak0 * 2] if objective == "peak" else [])
-        sol, log = _captured_solve(
-            lambda x0=x0: solver(x0=x0, lbx=lbx, ubx=ubx, lbg=-ca.inf, ubg=0)
-        )
+
+        def solve(x0: list[float] = x0) -> dict[str, ca.DM]:
+            return solver(x0=x0, lbx=lbx, ubx=ubx, lbg=-ca.inf, ubg=0)
+
+        sol, log = _captured_solve(solve)
         st = solver.stats()
         last_log, last_status = log, str(st.get("return_status", "unknown"))
         if not st.get("success", False):
