@@ -296,6 +296,14 @@ def _point_loads(
     ]
 
 
-def run_setup(path: str | Path, **options: object) -> InverseDynamicsResult:
+def run_setup(
+    path: str | Path,
+    *,
+    hm: HumanModel | None = None,
+    allow_missing: bool = False,
+    threshold_N: float = DEFAULT_THRESHOLD_N,
+) -> InverseDynamicsResult:
     """:func:`read_setup` then :func:`run_inverse_dynamics` (options passed on)."""
-    return run_inverse_dynamics(read_setup(path), **options)  # type: ignore[arg-type]
+    return run_inverse_dynamics(
+        read_setup(path), hm, allow_missing=allow_missing, threshold_N=threshold_N
+    )

@@ -62,8 +62,9 @@ def _forces(path: Path, model: ET.Element, exclude: tuple[str, ...]) -> list[str
     keys = {e.upper() for e in exclude}
     fs = model.find("ForceSet")
     groups: dict[str, set[str]] = {}
-    if fs is not None and fs.find("groups") is not None:
-        for g in fs.find("groups"):  # type: ignore[union-attr]
+    group_set = fs.find("groups") if fs is not None else None
+    if group_set is not None:
+        for g in group_set:
             groups[g.get("name", "")] = set((g.findtext("members") or "").split())
     excluded_names = set().union(*(groups.get(e, set()) for e in exclude)) | set(exclude)
     counts: Counter[str] = Counter()

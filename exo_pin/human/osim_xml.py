@@ -337,7 +337,8 @@ def read_osim(path: str | Path, exclude: tuple[str, ...] = ("Muscles",)) -> Osim
             raise OsimModelError(path, f"{what} <mass>", f"is negative ({mass})")
         com = floats(path, b.find("mass_center"), f"{what} <mass_center>", 3)
         inertia = floats(path, b.find("inertia"), f"{what} <inertia>", 6)
-        bodies.append(OsimBody(bname, mass, (com[0], com[1], com[2]), tuple(inertia)))  # type: ignore[arg-type]
+        moments = (inertia[0], inertia[1], inertia[2], inertia[3], inertia[4], inertia[5])
+        bodies.append(OsimBody(bname, mass, (com[0], com[1], com[2]), moments))
         frames.update(_frames(path, f"/bodyset/{bname}", b.find("components")))
     joints = []
     for j in objects(model, "JointSet"):
