@@ -31,7 +31,7 @@ PNG_SPRING_MOMENT = "wearer_spring_moments.png"
 
 def _unit(study: WearerStudy, i: int) -> str:
     hm = study.conditions["noexo"].model.human
-    return "N·m" if hm.coordinates[i].motion_type != "translational" else "N"  # type: ignore[attr-defined]
+    return "N·m" if hm.coordinates[i].motion_type != "translational" else "N"
 
 
 def _label(study: WearerStudy, i: int) -> str:
@@ -112,13 +112,15 @@ def checks(study: WearerStudy) -> dict[str, Any]:
     out: dict[str, Any] = {}
     out["loop_residual_m"] = max(c.motion.residual_m for c in study.conditions.values())
     hm = study.conditions["noexo"].model.human
-    pelvis = [i for i, c in enumerate(hm.coordinates) if c.joint == hm.coordinates[0].joint]  # type: ignore[attr-defined]
+    pelvis = [i for i, c in enumerate(hm.coordinates) if c.joint == hm.coordinates[0].joint]
     ref = study.u("noexo")[:, pelvis]
-    grow = {}
-    for c, cond in study.conditions.items():
+    grow: dict[str, float] = {}
+    for name, cond in study.conditions.items():
         uncarried = cond.loads.uncarried
         ok = np.setdiff1d(np.arange(len(study.time_s)), uncarried)
-        grow[c] = float(np.abs(cond.moments.u[ok][:, pelvis] - ref[ok]).max()) if ok.size else 0.0
+        grow[name] = (
+            float(np.abs(cond.moments.u[ok][:, pelvis] - ref[ok]).max()) if ok.size else 0.0
+        )
     out["pelvis_residual_change_max"] = grow
     out["frames_without_contact"] = int(
         max(len(c.loads.uncarried) for c in study.conditions.values())

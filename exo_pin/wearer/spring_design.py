@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 from ..design.fixed_geometry import DesignBounds
 from ..dynamics.spring import SpringLaw
 from ..errors import ParameterError
+from ..human.osim import PointLoad
 from .device import WearerModel
 from .inverse import wearer_moments
 from .motion import WearerMotion
@@ -144,7 +145,7 @@ def objective_of(
 def design_problem(
     wm: WearerModel,
     motion: WearerMotion,
-    loads: list[list[object]],
+    loads: list[list[PointLoad]],
     speed: NDArray[np.float64],
     columns: tuple[int, ...],
     bounds: DesignBounds,
@@ -174,7 +175,7 @@ def design_problem(
         L = motion.q[:, leg.q_idx[3]]
         x.append(leg.L_ref_m - L)
         ok = ok and bool(np.all((L >= lo_s - 1e-12) & (L <= hi_s + 1e-12)))
-    names = tuple(c.name for c in wm.human.coordinates)  # type: ignore[attr-defined]
+    names = tuple(c.name for c in wm.human.coordinates)
     return WearerDesignProblem(
         time_s=np.asarray(motion.time_s, float),
         coordinates=tuple(names[i] for i in cols),
@@ -258,7 +259,7 @@ def _qp2(piece: _Piece) -> NDArray[np.float64] | None:
     H, g = A.T @ A, -A.T @ y
     cands: list[NDArray[np.float64]] = []
     if abs(np.linalg.det(H)) > 1e-14 * max(1.0, float(np.trace(H))) ** 2:
-        cands.append(np.linalg.solve(H, g))
+        cands.append(np.asarray(np.linalg.solve(H, g), dtype=float))
     for i in range(len(d)):
         n_ = C[i]
         t = np.array([-n_[1], n_[0]])
@@ -269,7 +270,7 @@ def _qp2(piece: _Piece) -> NDArray[np.float64] | None:
     for i, j in itertools.combinations(range(len(d)), 2):
         M = C[[i, j]]
         if abs(np.linalg.det(M)) > 1e-12 * float(np.sum(M * M)):
-            cands.append(np.linalg.solve(M, d[[i, j]]))
+            cands.append(np.asarray(np.linalg.solve(M, d[[i, j]]), dtype=float))
     best, best_val = None, math.inf
     for z in cands:
         if _feasible(C, d, z):
