@@ -66,7 +66,7 @@ def test_links_files_agree_with_the_torques_study(tmp_path, capsys):
 
 
 def test_too_few_stations(tmp_path, capsys):
-    assert main(["links", "--samples", "16", "--stations", "10", "--out", str(tmp_path)]) == 2
+    assert main(["links", "--samples", "24", "--stations", "10", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert (
         "exo-pin links: error: the number of stations along a link must be at least 21, got 10"

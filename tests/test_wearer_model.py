@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exo_pin.errors import MountError, WearerError
+from exo_pin.errors import MountError, ParameterError, WearerError
 from exo_pin.mechanism.params import load_params
 from exo_pin.wearer.device import build_wearer
 from exo_pin.wearer.inverse import wearer_moments
@@ -224,9 +224,9 @@ def test_mount_errors_name_the_file_and_the_body(human, tmp_path):
     bad.write_text(src.replace('hip = "hip_flexion_l"', 'hip = "hip_flex_l"'))
     with pytest.raises(MountError, match=r"coordinate 'hip_flex_l'"):
         build_wearer(human, load_mount(bad), load_params())
-    with pytest.raises(MountError, match=r"load -5 kg is outside \[0, 100\] kg"):
+    with pytest.raises(ParameterError, match=r"must be in \[0, 100\] kg, however it is -5 kg"):
         load_mount().with_load(-5)
-    with pytest.raises(MountError, match=r"load 2000 kg is outside"):
+    with pytest.raises(ParameterError, match=r"however it is 2000 kg"):
         load_mount().with_load(2000)
 
 

@@ -28,6 +28,7 @@ FLAGS = {
     "allow_missing": ("allow_missing", "--allow-missing"),
     "external_loads": ("external_loads", "--external-loads FILE"),
     "time_range": ("start", "--start T0 --end T1"),
+    "load_kg": ("load_kg", "--load-kg M"),
     "stride_time_s": ("stride_time", "--stride-time S"),
     "n_samples": ("samples", "--samples N"),
     "accept_failed_checks": (

@@ -80,6 +80,17 @@ def run(args: argparse.Namespace) -> int:
         print(text, file=sys.stderr, flush=True)
 
     t_start = time.perf_counter()
+    # the options first: a bad load or mount is refused before any file is read
+    params = load_params(args.params or DEFAULT_PARAMS_PATH)
+    mount = load_mount(args.mount)
+    if args.side:
+        mount = mount.only(args.side)
+    load = mount.load_kg if args.load_kg is None else mount.with_load(args.load_kg).load_kg
+    spring = SpringSetting(
+        params.k_N_per_mm if args.stiffness is None else args.stiffness,
+        params.F0_N if args.preload is None else args.preload,
+        args.compression_only,
+    )
     if args.setup is not None:
         if args.model or args.motion or args.external_loads:
             raise ParameterError("--setup names its own model, motion and loads: drop --model, "
@@ -98,16 +109,6 @@ def run(args: argparse.Namespace) -> int:
         )  # fmt: skip
     out = Path(args.out)
     check_writable(output_paths(out), args.force)
-    params = load_params(args.params or DEFAULT_PARAMS_PATH)
-    mount = load_mount(args.mount)
-    if args.side:
-        mount = mount.only(args.side)
-    load = mount.load_kg if args.load_kg is None else mount.with_load(args.load_kg).load_kg
-    spring = SpringSetting(
-        params.k_N_per_mm if args.stiffness is None else args.stiffness,
-        params.F0_N if args.preload is None else args.preload,
-        args.compression_only,
-    )
     progress(
         f"[1/3] the wearer: {setup.model_file.name}, {setup.coordinates_file.name} "
         "(the ID tool's steps)"

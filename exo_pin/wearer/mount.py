@@ -14,7 +14,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..errors import MountError
+from ..errors import MountError, ParameterError
 
 __all__ = ["DEFAULT_MOUNT", "Mount", "SideMount", "load_mount"]
 
@@ -82,7 +82,14 @@ class Mount:
 
     def with_load(self, load_kg: float) -> Mount:
         """The same mount carrying ``load_kg`` [kg] (validated)."""
-        return replace(self, load_kg=_load(self.path, "load_kg", load_kg))
+        kg = _number(self.path, "load_kg", load_kg)
+        if not 0.0 <= kg <= MAX_LOAD_KG:
+            raise ParameterError(
+                f"the carried load must be in [0, {MAX_LOAD_KG:g}] kg, however it is {kg:g} kg "
+                "(a negative load, or one above the limit, is taken for a typing error)",
+                options=("load_kg",),
+            )
+        return replace(self, load_kg=kg)
 
     def only(self, side: str) -> Mount:
         """The mount with the device on one side only."""
