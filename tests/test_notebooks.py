@@ -25,6 +25,7 @@ EXPECTED = (
     "04_spring_design.ipynb",
     "05_meshcat_view.ipynb",
     "06_human_inverse_dynamics.ipynb",
+    "07_exo_on_wearer.ipynb",
 )
 KERNEL = "python3"
 CELL_TIMEOUT_S = 120
