@@ -26,6 +26,20 @@ def add(sub: argparse._SubParsersAction) -> None:
         "sample I); an existing FILE is kept unless --force.",
     )
     add_gait_file(p)
+    p.add_argument(
+        "--wearer",
+        default=None,
+        metavar="SETUP.xml",
+        help="show the device on the wearer of this OpenSim ID setup (both legs, the trial's "
+        "frames) instead of the leg alone",
+    )
+    p.add_argument("--mount", default=None, metavar="FILE", help="with --wearer: mount TOML")
+    p.add_argument(
+        "--load-kg",
+        type=number_arg("kg"),
+        default=None,
+        help="with --wearer: the carried load [kg] (default: the mount's)",
+    )
     p.add_argument("--params", default=None, help="parameter TOML (default: urdf/exo_leg.toml)")
     p.add_argument(
         "--no-stroke-check",
@@ -88,6 +102,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.html and Path(args.html).exists() and not args.force:
         raise OutputExistsError(Path(args.html), how="--force")  # before the work, not after
+    if args.wearer is not None:
+        return run_wearer(args)
     mech, q, times_s, force, label = view_trajectory(args)
     t = np.asarray(times_s, dtype=float)
     step = float(np.median(np.diff(t))) if t.size > 1 else 0.0
@@ -109,4 +125,45 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {path} ({size_mb:.1f} MB; plays offline; {path.name}#frame=I stops at I)")
         return 0
     anim.live(port=args.port)
+    return 0
+
+
+def run_wearer(args: argparse.Namespace) -> int:
+    """``exo-pin view --wearer SETUP.xml``: the wearer and the device over the trial's frames."""
+    import numpy as np
+
+    from ..mechanism.params import DEFAULT_PARAMS_PATH, load_params
+    from ..view.wearer_scene import wearer_scene
+    from ..wearer.device import build_wearer
+    from ..wearer.mount import load_mount
+    from ..wearer.study import SpringSetting, run_condition
+    from ..wearer.trial import load_trial
+
+    params = load_params(args.params or DEFAULT_PARAMS_PATH)
+    mount = load_mount(args.mount)
+    load = mount.load_kg if args.load_kg is None else mount.with_load(args.load_kg).load_kg
+    k = params.k_N_per_mm if args.stiffness is None else args.stiffness
+    trial = load_trial(args.wearer)
+    wm = build_wearer(trial.human, mount, params, device=True, load_kg=load)
+    cond = run_condition(
+        "exo_load" if load > 0 else "exo", wm, trial.time_s, trial.q, trial.v, trial.a,
+        trial.loads, SpringSetting(k, params.F0_N).laws(wm), source=trial.source,
+        stroke_check=not args.no_stroke_check,
+    )  # fmt: skip
+    force = cond.moments.spring_force_N
+    label = f"{trial.source}; k = {k:g} N/mm, F0 = {params.F0_N:g} N, load {load:g} kg"
+    scene = wearer_scene(wm, cond.motion, force, caption=label)
+    t = scene.times_s
+    sides = ", ".join(sorted(wm.legs))
+    print(f"wearer: {trial.human.name}, {len(t)} frames {t[0]:.3f}–{t[-1]:.3f} s; device on "
+          f"{sides}; largest pin residual {cond.motion.residual_m:.1e} m")  # fmt: skip
+    for s, fs in force.items():
+        f = np.asarray(fs)
+        print(f"CS {s} spring force: {f.min():+.1f} … {f.max():+.1f} N (+ = compression)")
+    if args.html:
+        path = scene.write_html(args.html, overwrite=args.force)
+        size_mb = path.stat().st_size / 1e6
+        print(f"wrote {path} ({size_mb:.1f} MB; plays offline; {path.name}#frame=I stops at I)")
+        return 0
+    scene.live(port=args.port)
     return 0
