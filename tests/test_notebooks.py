@@ -25,6 +25,7 @@ EXPECTED = (
     "04_spring_design.ipynb",
     "05_meshcat_view.ipynb",
     "06_human_inverse_dynamics.ipynb",
+    "07_exo_on_wearer.ipynb",
     "08_flexible_links.ipynb",
 )
 KERNEL = "python3"
