@@ -82,7 +82,7 @@ def human_tree(wm: WearerModel) -> dict[str, str | None]:
     chained in the order the model lists them.
     """
     model = wm.model
-    frames: dict[str, int] = dict(wm.human.body_frame)  # type: ignore[attr-defined]
+    frames: dict[str, int] = dict(wm.human.body_frame)
     frames = {b: f for b, f in frames.items() if model.frames[f].parentJoint != 0}
     out: dict[str, str | None] = {}
     for b, f in frames.items():
@@ -104,7 +104,7 @@ def human_tree(wm: WearerModel) -> dict[str, str | None]:
 def _human_points(wm: WearerModel, data: pin.Data) -> list[tuple[Segment, Point, Point]]:
     """Capsules body origin → each child's origin, and a stub on each leaf body."""
     model, hm = wm.model, wm.human
-    bf: dict[str, int] = hm.body_frame  # type: ignore[attr-defined]
+    bf: dict[str, int] = hm.body_frame
     tree = human_tree(wm)
     joints = [model.frames[bf[b]].parentJoint for b in tree]
     zero = np.zeros(3)
@@ -115,7 +115,7 @@ def _human_points(wm: WearerModel, data: pin.Data) -> list[tuple[Segment, Point,
         if b in tree.values():
             continue
         frame = model.frames[bf[b]]
-        inertia = hm.model.inertias[frame.parentJoint]  # type: ignore[attr-defined]
+        inertia = hm.model.inertias[frame.parentJoint]
         lever = np.array(inertia.lever, dtype=float)
         if joints.count(frame.parentJoint) == 1 and np.linalg.norm(lever) > 1e-6:
             tip = 2.0 * np.asarray(frame.placement.actInv(lever), float)
@@ -140,7 +140,7 @@ _FRONT += (("foot", "A4", "toe"),)
 def _device_points(wm: WearerModel, data: pin.Data) -> list[tuple[Segment, Point, Point]]:
     """The device's segments per side; ``data`` holds the reference pose's frames."""
     model = wm.model
-    bf: dict[str, int] = wm.human.body_frame  # type: ignore[attr-defined]
+    bf: dict[str, int] = wm.human.body_frame
     out = []
     for s, leg in wm.legs.items():
         sm = wm.mount.sides[s]
@@ -202,8 +202,8 @@ def wearer_scene(
     """
     model = wm.model
     data = model.createData()
-    zero = np.zeros(len(wm.human.coordinates))  # type: ignore[attr-defined]
-    q_ref, _, _, _ = wm.human.pin_state_into(model, zero, zero, zero)  # type: ignore[attr-defined]
+    zero = np.zeros(len(wm.human.coordinates))
+    q_ref, _, _, _ = wm.human.pin_state_into(model, zero, zero, zero)
     pin.framesForwardKinematics(model, data, np.array(q_ref, float))  # only body frames used
     specs = _human_points(wm, data) + _device_points(wm, data)
     Q = np.asarray(motion.q, float)
