@@ -288,7 +288,8 @@ def test_exo_pin_id_writes_opensim_readable_results(tmp_path: Path, capsys) -> N
     capsys.readouterr()
     assert main(["id", "--setup", str(setup), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert f"exo-pin id: error: {out / 'summary.json'}: output: exists and was not written" in err
+    assert f"exo-pin id: error: {out / 'summary.json'}: changed since exo-pin wrote it" in err
+    assert "--force" in err
     assert (out / "summary.json").read_text() == "{}\n"
     assert main(["id", "--setup", str(setup), "--out", str(out), "--force"]) == 0
 

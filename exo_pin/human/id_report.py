@@ -7,7 +7,8 @@
 * ``id_moments.png``: the sagittal hip, knee and ankle moments of both legs against the gait
   cycle (%), with each leg's stance shaded.
 
-Files exo-pin did not write are never replaced unless asked (:func:`check_writable`).
+The files go through an :class:`~exo_pin.report.output_folder.OutputFolder` (atomic, locked,
+never over a file exo-pin did not write unless forced).
 """
 
 from __future__ import annotations
@@ -19,17 +20,20 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..errors import SetupFileError
 from .id_tool import InverseDynamicsResult
-from .storage import write_storage
+from .storage import format_storage, read_storage
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from ..report.output_folder import OutputFolder
+    from ..selfcheck import Check
+
 __all__ = [
+    "NAMES",
     "SAGITTAL",
     "STO_NAME",
-    "check_writable",
+    "id_checks",
     "moments_figure",
     "summary",
     "summary_table",
@@ -41,6 +45,10 @@ STO_NAME = "inverse_dynamics.sto"
 JSON_NAME = "summary.json"
 PNG_NAME = "id_moments.png"
 MARK = "exo-pin id"
+NAMES = (STO_NAME, JSON_NAME, PNG_NAME)
+FRAME_TOLERANCE = 0.01
+"""How far an output frame may lie outside the motion's time, as a fraction of the motion's
+smallest frame interval (OpenSim's padded frames differ from the file's by rounding, ~1e-6 s)."""
 #: The sagittal joints drawn, as coordinate stems (``_r`` / ``_l`` appended).
 SAGITTAL = (("hip", "hip_flexion"), ("knee", "knee_angle"), ("ankle", "ankle_angle"))
 SIDE_COLOURS = {"r": "tab:red", "l": "tab:blue"}
@@ -168,63 +176,69 @@ def moments_figure(result: InverseDynamicsResult) -> Figure:
     return fig
 
 
-def written_by_exo_pin(path: Path) -> bool:
-    """Whether an existing file carries exo-pin's mark (so it may be replaced)."""
-    try:
-        head = path.read_bytes()[:8192]
-    except OSError:
-        return False
-    return MARK.encode() in head
+def id_checks(result: InverseDynamicsResult) -> list[Check]:
+    """The run's self-checks: the output frames lie inside the motion's time, all finite.
 
-
-def check_writable(paths: Sequence[Path], force: bool = False) -> None:
-    """Refuse to replace a file exo-pin did not write, unless ``force``.
-
-    Raises:
-        SetupFileError: naming the first such file.
+    The motion file is read again (cheap next to the dynamics) for its own time range.
     """
-    for p in paths:
-        if p.exists() and not force and not written_by_exo_pin(p):
-            raise SetupFileError(
-                p,
-                "output",
-                "exists and was not written by exo-pin; it is kept",
-                hint="choose another output folder, or allow replacing the file",
-                options=("force",),
-            )
+    from ..selfcheck import at_most
 
-
-def output_paths(out_dir: Path) -> tuple[Path, Path, Path]:
-    """The ``.sto``, ``summary.json`` and PNG paths inside ``out_dir``."""
-    return out_dir / STO_NAME, out_dir / JSON_NAME, out_dir / PNG_NAME
+    motion = read_storage(result.setup.coordinates_file)
+    first, last = float(motion.time[0]), float(motion.time[-1])
+    t = result.times
+    beyond = max(first - float(t[0]), float(t[-1]) - last, 0.0) if t.size else np.inf
+    where = result.setup.coordinates_file.name
+    step = float(np.min(np.diff(motion.time))) if motion.time.size > 1 else 0.0
+    bad = int(np.count_nonzero(~np.isfinite(result.forces)))
+    bad_q = int(sum(np.count_nonzero(~np.isfinite(a)) for a in (result.q, result.qd, result.qdd)))
+    return [
+        at_most(
+            "output frames beyond the motion's time",
+            beyond,
+            FRAME_TOLERANCE * step,
+            "s",
+            detail=f"{t.size} frames; {where} runs {first:.4f}–{last:.4f} s; "
+            f"limit {FRAME_TOLERANCE:.0%} of its frame interval",
+            hint="the output extrapolates the motion: give --start/--end inside the file's time",
+        ),
+        at_most(
+            "non-finite generalized forces",
+            bad,
+            0,
+            detail=f"of {result.forces.size} values",
+            hint="NaN or inf in the result: check the motion and the ground reactions",
+        ),
+        at_most(
+            "non-finite coordinates, speeds, accelerations",
+            bad_q,
+            0,
+            detail=f"of {3 * result.q.size} values",
+            hint="NaN or inf in the filtered motion: check the motion file",
+        ),
+    ]
 
 
 def write_outputs(
-    result: InverseDynamicsResult, out_dir: str | Path, *, force: bool = False
+    result: InverseDynamicsResult, folder: OutputFolder, record: dict[str, Any]
 ) -> tuple[Path, Path, Path]:
-    """Write the ``.sto``, the summary and the figure; returns their paths.
+    """Write the ``.sto``, the summary ``record`` and the figure through ``folder``.
 
     Raises:
-        SetupFileError: a target exists, was not written by exo-pin and ``force`` is false.
+        OutputConflictError: a target is the user's and the folder is not forced.
     """
-    out = Path(out_dir)
-    paths = output_paths(out)
-    check_writable(paths, force)
-    out.mkdir(parents=True, exist_ok=True)
-    sto, js, png = paths
-    write_storage(
-        sto,
+    text = format_storage(
         "Inverse Dynamics Generalized Forces",
         result.labels,
         result.times,
         result.forces,
         description=f"{MARK}: generalized forces [N·m, N] of {result.model_name}",
     )
-    js.write_text(
-        json.dumps(summary(result), indent=2, ensure_ascii=False) + "\n", encoding="utf-8"
-    )
+    sto = folder.write_text(STO_NAME, text)
+    js = folder.write_text(JSON_NAME, json.dumps(record, indent=2, ensure_ascii=False) + "\n")
     fig = moments_figure(result)
-    fig.savefig(png, dpi=110, metadata={"Software": MARK})
+    png = folder.write_with(
+        PNG_NAME, lambda tmp: fig.savefig(tmp, dpi=110, metadata={"Software": MARK})
+    )
     return sto, js, png
 
 
