@@ -107,8 +107,8 @@ def _say(command: str, kind: str, text: str) -> None:
 
 def run_guarded(command: str, work: Callable[[], int]) -> int:
     """Run ``work()`` and turn whatever escapes it into one line on stderr and an exit code."""
-    out = _PipeSafe(sys.stdout)  # type: ignore[arg-type]
-    sys.stdout = out  # type: ignore[assignment]
+    out = _PipeSafe(sys.stdout)
+    sys.stdout = out
     try:
         with _interrupts():
             code = work()

@@ -74,10 +74,10 @@ def _checks(args: argparse.Namespace, result: Any) -> list[Any]:
     from ..errors import ExoPinError
     from ..mechanism.leg import load_leg
     from ..mechanism.workspace import compression_by_closure
-    from ..selfcheck import at_most
+    from ..selfcheck import Check, at_most
     from ._outputs import enforce_checks
 
-    checks = []
+    checks: list[Check] = []
     if math.isfinite(result.x_min_m):
         mech = load_leg(args.params)
         worst, where = 0.0, result.argmin_deg
