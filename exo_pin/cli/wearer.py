@@ -3,9 +3,14 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ._args import number_arg
+from ._outputs import add_output_options
+
+if TYPE_CHECKING:
+    from ..human.id_setup import IDSetup
+    from ..wearer.study import WearerStudy
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -58,23 +63,22 @@ def add(sub: argparse._SubParsersAction) -> None:
         "--no-stroke-check", action="store_true", help="compute through CS over-extension"
     )
     p.add_argument("--out", default="results/wearer", help="output folder (default results/wearer)")
-    p.add_argument("--force", action="store_true", help="overwrite files exo-pin did not write")
+    add_output_options(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     import sys
     import time
-    from pathlib import Path
 
     from ..errors import ParameterError
-    from ..human.id_report import check_writable
-    from ..human.id_setup import read_setup, setup_from_options
     from ..mechanism.params import DEFAULT_PARAMS_PATH, load_params
+    from ..selfcheck import checks_record
     from ..wearer.mount import load_mount
-    from ..wearer.report import checks, output_paths, summary, table, write_outputs
+    from ..wearer.report import NAMES, checks, summary, table, wearer_checks, write_outputs
     from ..wearer.study import SpringSetting, run_wearer_study
     from ..wearer.trial import load_trial
+    from ._outputs import enforce_checks, output_folder
 
     def progress(text: str) -> None:
         print(text, file=sys.stderr, flush=True)
@@ -91,41 +95,97 @@ def run(args: argparse.Namespace) -> int:
         params.F0_N if args.preload is None else args.preload,
         args.compression_only,
     )
-    if args.setup is not None:
-        if args.model or args.motion or args.external_loads:
-            raise ParameterError("--setup names its own model, motion and loads: drop --model, "
-                                 "--motion and --external-loads, or drop --setup")  # fmt: skip
-        setup = read_setup(args.setup)
-        if args.lowpass_hz is not None:
-            import dataclasses
+    if args.setup is not None and (args.model or args.motion or args.external_loads):
+        raise ParameterError("--setup names its own model, motion and loads: drop --model, "
+                             "--motion and --external-loads, or drop --setup")  # fmt: skip
+    if args.setup is None and not (args.model and args.motion and args.external_loads):
+        raise ParameterError("give --setup FILE, or --model, --motion and --external-loads")
+    with output_folder(args, args.out) as folder:
+        folder.check_free(*NAMES)  # fail before the work, not after
+        setup = _setup(args)
+        progress(
+            f"[1/3] the wearer: {setup.model_file.name}, {setup.coordinates_file.name} "
+            "(the ID tool's steps)"
+        )
+        trial = load_trial(setup)
+        hm = trial.human
+        progress(
+            f"[2/3] the device on {', '.join(sorted(mount.sides))}, load {load:g} kg: "
+            "six conditions"
+        )
+        study = run_wearer_study(
+            hm, mount, params, trial.time_s, trial.q, trial.v, trial.a, trial.loads,
+            spring=spring, load_kg=load, fit_lengths=not args.param_lengths,
+            stroke_check=not args.no_stroke_check, source=trial.source, progress=progress,
+        )  # fmt: skip
+        events = trial.id_result.events
+        summ = summary(study, events, hm.total_mass)
+        chk = checks(study)
+        self_checks = wearer_checks(chk, len(study.time_s) * len(study.conditions))
+        legs = _legs(study)
+        record = {
+            "tool": "exo-pin wearer",
+            "model": str(setup.model_file),
+            "motion": str(setup.coordinates_file),
+            "external_loads": str(setup.external_loads_file),
+            "model_mass_kg": hm.total_mass,
+            "device_mass_kg": study.conditions["exo_nospring"].model.added_mass_kg,
+            "load_kg": load,
+            "mount": mount.path,
+            "params_file": str(args.params or DEFAULT_PARAMS_PATH),
+            "spring": {
+                "k_N_per_mm": spring.k_N_per_mm,
+                "F0_N": spring.F0_N,
+                "compression_only": spring.compression_only,
+            },
+            "sides": legs,
+            "assumptions": list(study.assumptions),
+            "checks": chk,
+            "self_checks": checks_record(self_checks),
+            "events": [e.as_dict() for e in events],
+            **summ,
+        }
+        print(table(study, summ, hm.total_mass))
+        print("assumptions:")
+        for a in study.assumptions:
+            print(f"  - {a}")
+        for s, used in legs.items():
+            print(
+                f"device leg {s}: lengths "
+                f"{', '.join(f'{k} {v:.1f}' for k, v in used['lengths_used_mm'].items())} mm; "
+                f"CS L {used['L_range_mm'][0]:.1f}–{used['L_range_mm'][1]:.1f} mm "
+                f"(L_ref {used['L_ref_mm']:.1f}), "
+                f"outside the stroke {100 * used['out_of_stroke_fraction']:.1f} % of frames"
+            )
+        enforce_checks(self_checks, args)
+        progress("[3/3] writing wearer.sto, summary.json and the figures")
+        paths = write_outputs(study, events, record, folder)
+    print()
+    for p in paths:
+        print(f"wrote {p}")
+    print(f"done in {time.perf_counter() - t_start:.2f} s")
+    return 0
 
-            setup = dataclasses.replace(setup, lowpass_hz=args.lowpass_hz)
-    else:
-        if not (args.model and args.motion and args.external_loads):
-            raise ParameterError("give --setup FILE, or --model, --motion and --external-loads")
-        setup = setup_from_options(
+
+def _setup(args: argparse.Namespace) -> IDSetup:
+    """The ID setup: the setup file (with --lowpass-hz), or the options."""
+    from ..human.id_setup import read_setup, setup_from_options
+
+    if args.setup is None:
+        return setup_from_options(
             args.model, args.motion, args.external_loads,
             -1.0 if args.lowpass_hz is None else args.lowpass_hz, None, None,
         )  # fmt: skip
-    out = Path(args.out)
-    check_writable(output_paths(out), args.force)
-    progress(
-        f"[1/3] the wearer: {setup.model_file.name}, {setup.coordinates_file.name} "
-        "(the ID tool's steps)"
-    )
-    trial = load_trial(setup)
-    hm = trial.human
-    progress(
-        f"[2/3] the device on {', '.join(sorted(mount.sides))}, load {load:g} kg: six conditions"
-    )
-    study = run_wearer_study(
-        hm, mount, params, trial.time_s, trial.q, trial.v, trial.a, trial.loads,
-        spring=spring, load_kg=load, fit_lengths=not args.param_lengths,
-        stroke_check=not args.no_stroke_check, source=trial.source, progress=progress,
-    )  # fmt: skip
-    events = trial.id_result.events
-    summ = summary(study, events, hm.total_mass)
-    chk = checks(study)
+    setup = read_setup(args.setup)
+    if args.lowpass_hz is not None:
+        import dataclasses
+
+        setup = dataclasses.replace(setup, lowpass_hz=args.lowpass_hz)
+    return setup
+
+
+def _legs(study: WearerStudy) -> dict[str, dict[str, Any]]:
+    """Per device leg: the lengths used, their misfit, the CS's range and its force's."""
     exo = study.exo
     legs: dict[str, dict[str, Any]] = {}
     for s, leg in exo.model.legs.items():
@@ -144,53 +204,4 @@ def run(args: argparse.Namespace) -> int:
                 float(exo.moments.spring_force_N[s].max()),
             ],
         }
-    record = {
-        "tool": "exo-pin wearer",
-        "model": str(setup.model_file),
-        "motion": str(setup.coordinates_file),
-        "external_loads": str(setup.external_loads_file),
-        "model_mass_kg": hm.total_mass,
-        "device_mass_kg": study.conditions["exo_nospring"].model.added_mass_kg,
-        "load_kg": load,
-        "mount": mount.path,
-        "params_file": str(args.params or DEFAULT_PARAMS_PATH),
-        "spring": {
-            "k_N_per_mm": spring.k_N_per_mm,
-            "F0_N": spring.F0_N,
-            "compression_only": spring.compression_only,
-        },
-        "sides": legs,
-        "assumptions": list(study.assumptions),
-        "checks": chk,
-        "events": [e.as_dict() for e in events],
-        **summ,
-    }
-    progress("[3/3] writing wearer.sto, summary.json and the figures")
-    paths = write_outputs(study, events, record, out, force=args.force)
-    print(table(study, summ, hm.total_mass))
-    print("assumptions:")
-    for a in study.assumptions:
-        print(f"  - {a}")
-    for s, used in legs.items():
-        print(
-            f"device leg {s}: lengths "
-            f"{', '.join(f'{k} {v:.1f}' for k, v in used['lengths_used_mm'].items())} mm; "
-            f"CS L {used['L_range_mm'][0]:.1f}–{used['L_range_mm'][1]:.1f} mm "
-            f"(L_ref {used['L_ref_mm']:.1f}), "
-            f"outside the stroke {100 * used['out_of_stroke_fraction']:.1f} % of frames"
-        )
-    print("self-checks:")
-    print(f"  loop residual (in-plane pins): {chk['loop_residual_m']:.2e} m")
-    worst = max(chk["pelvis_residual_change_max"].values())
-    nc = chk["frames_without_contact"]
-    note = f" (frames without foot contact: {nc})" if nc else ""
-    print(f"  pelvis residuals, loaded vs unassisted: largest change {worst:.2e} (N, N·m){note}")
-    print(f"  power balance Σ Δu·q̇ = −Σ F·L̇: worst {chk['power_balance_relative']:.1e} (relative)")
-    for k, e in chk["spring_energy"].items():
-        print(f"  spring {k}: stored {e['stored_J']:.3f} J, returned {e['returned_J']:.3f} J, "
-              f"net {e['net_J']:+.4f} J = ΔU {e['energy_change_J']:+.4f} J")  # fmt: skip
-    print()
-    for p in paths:
-        print(f"wrote {p}")
-    print(f"done in {time.perf_counter() - t_start:.2f} s")
-    return 0
+    return legs

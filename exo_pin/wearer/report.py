@@ -8,25 +8,53 @@ moments, the filtered speeds, and per side the CS length, rate and force, so the
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
-from ..human.id_report import MARK, check_writable
-from ..human.storage import write_storage
+from ..human.id_report import MARK
+from ..human.storage import format_storage
+from ..selfcheck import Check, at_most, loop_residual_check
 from .study import CONDITIONS, WearerStudy
 
-__all__ = ["checks", "output_paths", "sto_columns", "summary", "table", "write_outputs"]
+if TYPE_CHECKING:
+    from ..report.output_folder import OutputFolder
+
+__all__ = [
+    "NAMES",
+    "checks",
+    "sto_columns",
+    "summary",
+    "table",
+    "wearer_checks",
+    "write_outputs",
+]
 
 STO_NAME = "wearer.sto"
 JSON_NAME = "summary.json"
 PNG_MOMENTS = "wearer_moments.png"
 PNG_SPRING = "wearer_spring.png"
 PNG_SPRING_MOMENT = "wearer_spring_moments.png"
+NAMES = (STO_NAME, JSON_NAME, PNG_MOMENTS, PNG_SPRING, PNG_SPRING_MOMENT)
+
+PELVIS_RESIDUAL_LIMIT = 1e-6
+"""Largest admissible change [N, N·m] of the pelvis residuals against the unassisted wearer
+(the device and the load act through the model, so the residuals change by rounding only)."""
+
+POWER_BALANCE_LIMIT = 1e-9
+"""Largest admissible relative mismatch of ``Σ Δu·q̇`` and ``−Σ F·L̇``."""
+
+SPRING_NET_REL_LIMIT = 0.02
+"""Largest admissible ``|net − ΔU|`` as a fraction of the larger of stored and returned (the
+trapezoid rule on the frames against the exact energy)."""
+
+SPRING_NET_ABS_J = 1e-3
+"""Below this mismatch [J] the spring's net energy passes whatever its relative size."""
 
 
 def _unit(study: WearerStudy, i: int) -> str:
@@ -156,6 +184,46 @@ def checks(study: WearerStudy) -> dict[str, Any]:
     return out
 
 
+def wearer_checks(chk: dict[str, Any], n_frames: int) -> list[Check]:
+    """The numbers of :func:`checks` as self-checks, each against its limit."""
+    nc = chk["frames_without_contact"]
+    worst = max(chk["pelvis_residual_change_max"], key=chk["pelvis_residual_change_max"].get)
+    out = [
+        loop_residual_check(chk["loop_residual_m"], n_frames),
+        at_most(
+            "pelvis residuals, device and load vs unassisted",
+            chk["pelvis_residual_change_max"][worst],
+            PELVIS_RESIDUAL_LIMIT,
+            "N, N·m",
+            detail=f"largest change, condition {worst}"
+            + (f"; frames without foot contact left out: {nc}" if nc else ""),
+            hint="the device or the load is not carried through the model: report this",
+        ),
+        at_most(
+            "power balance Σ Δu·q̇ = −Σ F·L̇",
+            chk["power_balance_relative"],
+            POWER_BALANCE_LIMIT,
+            detail="worst frame, relative to 1 + the spring's peak power [W]",
+            hint="the spring's moments do not match its force: report this",
+        ),
+    ]
+    for k, e in chk["spring_energy"].items():
+        scale = max(abs(e["stored_J"]), abs(e["returned_J"]))
+        out.append(
+            at_most(
+                f"spring {k}: net energy = ΔU",
+                abs(e["net_J"] - e["energy_change_J"]),
+                max(SPRING_NET_REL_LIMIT * scale, SPRING_NET_ABS_J),
+                "J",
+                detail=f"stored {e['stored_J']:.3f} J, returned {e['returned_J']:.3f} J, net "
+                f"{e['net_J']:+.4f} J, ΔU {e['energy_change_J']:+.4f} J; limit "
+                f"{SPRING_NET_REL_LIMIT:.0%} of the larger, at least {SPRING_NET_ABS_J:g} J",
+                hint="the frames are too coarse for the spring's motion: use a finer motion",
+            )
+        )
+    return out
+
+
 def table(study: WearerStudy, summ: dict[str, Any], mass_kg: float) -> str:
     """The printed table: per coordinate and condition, peak, rms, work, rms change."""
     lines = [
@@ -211,10 +279,6 @@ def sto_columns(study: WearerStudy) -> tuple[list[str], NDArray[np.float64]]:
             exo.moments.spring_force_N[s],
         ]
     return labels, np.column_stack(cols)
-
-
-def output_paths(out: Path) -> tuple[Path, ...]:
-    return tuple(out / n for n in (STO_NAME, JSON_NAME, PNG_MOMENTS, PNG_SPRING, PNG_SPRING_MOMENT))
 
 
 def _figure(size: tuple[float, float]) -> Figure:
@@ -302,31 +366,34 @@ def figures(study: WearerStudy, events: tuple[Any, ...]) -> tuple[Figure, Figure
     return fig, fig2, fig3
 
 
+def _saver(fig: Figure) -> Callable[[Path], None]:
+    def save(tmp: Path) -> None:
+        fig.savefig(tmp, dpi=100, metadata={"Software": MARK})
+
+    return save
+
+
 def write_outputs(
     study: WearerStudy,
     events: tuple[Any, ...],
     summ: dict[str, Any],
-    out_dir: str | Path,
-    *,
-    force: bool = False,
+    folder: OutputFolder,
 ) -> tuple[Path, ...]:
-    """Write ``wearer.sto``, ``summary.json`` and the three PNGs (never over foreign files)."""
-    out = Path(out_dir)
-    paths = output_paths(out)
-    check_writable(paths, force)
-    out.mkdir(parents=True, exist_ok=True)
+    """Write ``wearer.sto``, ``summary.json`` and the three PNGs through ``folder``."""
     labels, data = sto_columns(study)
-    write_storage(
-        paths[0],
+    text = format_storage(
         "wearer",
         tuple(labels),
         study.time_s,
         data,
         description=f"{MARK}: the wearer's moments with and without the exoskeleton",
     )
-    tmp = paths[1].with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(summ, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
-    tmp.replace(paths[1])
-    for fig, p in zip(figures(study, events), paths[2:], strict=True):
-        fig.savefig(p, dpi=100, metadata={"Software": MARK})
-    return paths
+    paths = [
+        folder.write_text(STO_NAME, text),
+        folder.write_text(JSON_NAME, json.dumps(summ, indent=2, ensure_ascii=False) + "\n"),
+    ]
+    for fig, name in zip(
+        figures(study, events), (PNG_MOMENTS, PNG_SPRING, PNG_SPRING_MOMENT), strict=True
+    ):
+        paths.append(folder.write_with(name, _saver(fig)))
+    return tuple(paths)
