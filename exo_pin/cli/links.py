@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 
 from ._args import number_arg
+from ._outputs import add_output_options
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -54,70 +55,89 @@ def add(sub: argparse._SubParsersAction) -> None:
         help="bending modes per flexible link (default 3)",
     )
     p.add_argument("--out", default="results", help="output folder (default results/)")
+    add_output_options(p)
     p.set_defaults(func=run)
 
 
+NAMES = (
+    "links.csv",
+    "links.json",
+    "links_envelope_l4.png",
+    "links_envelope_l5.png",
+    "links_deflection.png",
+)
+
+
 def run(args: argparse.Namespace) -> int:
+    import io
     import json
     import time
-    from pathlib import Path
 
     from ..dynamics.spring import SpringLaw
+    from ..links.checks import links_checks
     from ..links.sections import load_section
     from ..links.study import CSV_COLUMNS, csv_rows, format_summary, run_links_study
+    from ..mechanism.closure import worst_loop_residual
     from ..mechanism.leg import load_leg
     from ..report.links_plots import plot_deflection, plot_envelope
-    from ..study.torques import DEFAULT_SAMPLES, load_gait_input, run_torque_study
+    from ..selfcheck import checks_record, loop_residual_check
+    from ..study.torques import DEFAULT_SAMPLES, MIN_SAMPLES, load_gait_input, run_torque_study
+    from ._outputs import enforce_checks, in_range, output_folder
 
     t0 = time.perf_counter()
-    out = Path(args.out)
-    print(
-        f"[1/4] reading and fitting the gait: {args.gait or 'default (gaitutils normal.gcd)'}",
-        flush=True,
-    )
-    gait = load_gait_input(args.gait, side=args.side)
-    mech = load_leg(args.params)
-    section = load_section(args.params)
-    params = mech.params
-    k = params.k_N_per_mm if args.stiffness is None else args.stiffness
-    f0 = params.F0_N if args.preload is None else args.preload
-    spring = SpringLaw.from_user(
-        k, f0, mech.reference_length_m, compression_only=args.compression_only
-    )
     n = DEFAULT_SAMPLES if args.samples is None else args.samples
-    print(f"[2/4] torques at {n} samples, then the loads along the links", flush=True)
-    torques = run_torque_study(
-        gait, spring, n_samples=n, mech=mech, check_stroke=not args.no_stroke_check
-    )
-    study = run_links_study(torques, section, n_stations=args.stations, n_modes=args.modes)
-    out.mkdir(parents=True, exist_ok=True)
-    print("[3/4] writing links.csv and links.json", flush=True)
-    table, names = csv_rows(study)
-    csv_path = out / "links.csv"
-    with csv_path.open("w") as fh:
-        fh.write(",".join(CSV_COLUMNS) + "\n")
+    in_range(n, "--samples", MIN_SAMPLES, 100_000, "samples per cycle")
+    with output_folder(args, args.out) as folder:
+        folder.check_free(*NAMES)  # fail before the work, not after
+        print(
+            f"[1/4] reading and fitting the gait: {args.gait or 'default (gaitutils normal.gcd)'}",
+            flush=True,
+        )
+        gait = load_gait_input(args.gait, side=args.side)
+        mech = load_leg(args.params)
+        section = load_section(args.params)
+        params = mech.params
+        k = params.k_N_per_mm if args.stiffness is None else args.stiffness
+        f0 = params.F0_N if args.preload is None else args.preload
+        spring = SpringLaw.from_user(
+            k, f0, mech.reference_length_m, compression_only=args.compression_only
+        )
+        print(f"[2/4] torques at {n} samples, then the loads along the links", flush=True)
+        torques = run_torque_study(
+            gait, spring, n_samples=n, mech=mech, check_stroke=not args.no_stroke_check
+        )
+        study = run_links_study(torques, section, n_stations=args.stations, n_modes=args.modes)
+        q = torques.result.motion.q
+        checks = [loop_residual_check(worst_loop_residual(mech, q), q.shape[0])]
+        checks += links_checks(study)
+        summary = dict(study.summary)
+        summary["gait"] = {"source": gait.source, "side": args.side}
+        summary["spring"] = {
+            "k_N_per_mm": spring.k_N_per_mm,
+            "F0_N": spring.F0_N,
+            "compression_only": spring.compression_only,
+        }
+        summary["wearer"] = "not available yet (the wearer model does not exist)"
+        summary["self_checks"] = checks_record(checks)
+        print()
+        print(format_summary(summary))
+        print()
+        enforce_checks(checks, args)
+        print("[3/4] writing links.csv and links.json", flush=True)
+        table, names = csv_rows(study)
+        buffer = io.StringIO()
+        buffer.write(",".join(CSV_COLUMNS) + "\n")
         for row, name in zip(table, names, strict=True):
             vals = [f"{v:.15g}" for v in row]
-            fh.write(",".join([vals[0], name, *vals[1:]]) + "\n")
-    summary = dict(study.summary)
-    summary["gait"] = {"source": gait.source, "side": args.side}
-    summary["spring"] = {
-        "k_N_per_mm": spring.k_N_per_mm,
-        "F0_N": spring.F0_N,
-        "compression_only": spring.compression_only,
-    }
-    summary["wearer"] = "not available yet (the wearer model does not exist)"
-    json_path = out / "links.json"
-    json_path.write_text(json.dumps(summary, indent=2) + "\n")
-    print("[4/4] drawing the figures", flush=True)
-    pngs = [
-        plot_envelope(study, out / "links_envelope_l4.png", "l4"),
-        plot_envelope(study, out / "links_envelope_l5.png", "l5"),
-        plot_deflection(study, out / "links_deflection.png"),
-    ]
-    print()
-    print(format_summary(summary))
-    print()
+            buffer.write(",".join([vals[0], name, *vals[1:]]) + "\n")
+        csv_path = folder.write_text("links.csv", buffer.getvalue())
+        json_path = folder.write_text("links.json", json.dumps(summary, indent=2) + "\n")
+        print("[4/4] drawing the figures", flush=True)
+        pngs = [
+            folder.write_with("links_envelope_l4.png", lambda tmp: plot_envelope(study, tmp, "l4")),
+            folder.write_with("links_envelope_l5.png", lambda tmp: plot_envelope(study, tmp, "l5")),
+            folder.write_with("links_deflection.png", lambda tmp: plot_deflection(study, tmp)),
+        ]
     for path in (csv_path, json_path, *pngs):
         print(f"wrote {path}")
     print(f"done in {time.perf_counter() - t0:.1f} s")
