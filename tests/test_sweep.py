@@ -17,7 +17,7 @@ import pytest
 
 from exo_pin.cli import main
 from exo_pin.design.fixed_geometry import design_problem, objective_value, rms_closed_form
-from exo_pin.errors import ExoPinError
+from exo_pin.errors import ExoPinError, OutputConflictError
 from exo_pin.gait.fourier import DEFAULT_RMSE_TARGET_DEG
 from exo_pin.mechanism.leg import load_leg
 from exo_pin.mechanism.params import DEFAULT_PARAMS_PATH, load_params
@@ -300,3 +300,22 @@ def test_ctrl_c_leaves_the_finished_chunks_and_resume_completes(tmp_path):
     assert (out / "sweep.parquet").read_bytes() == (
         tmp_path / "whole" / "sweep.parquet"
     ).read_bytes()
+
+
+def test_a_users_files_in_the_folder_are_kept_without_force(tmp_path, base, gaits):
+    out = tmp_path / "mine"
+    (out / "chunks").mkdir(parents=True)
+    (out / "chunks" / "notes.txt").write_text("my notes\n")
+    with pytest.raises(OutputConflictError, match="is not a sweep's chunk folder"):
+        run_sweep(grid_space(GRID), base, gaits, out, serial=True, chunk_size=2, progress=False)
+    assert (out / "chunks" / "notes.txt").read_text() == "my notes\n"
+    (out / "chunks" / "notes.txt").unlink()
+    (out / "chunks").rmdir()
+    (out / "best.json").write_text("{}\n")
+    with pytest.raises(OutputConflictError, match="best.json: exists and was not written"):
+        run_sweep(grid_space(GRID), base, gaits, out, serial=True, chunk_size=2, progress=False)
+    assert (out / "best.json").read_text() == "{}\n" and not (out / "chunks").exists()
+    res = run_sweep(
+        grid_space(GRID), base, gaits, out, serial=True, chunk_size=2, progress=False, force=True
+    )
+    assert json.loads((out / "best.json").read_text())["n_designs"] == res.n_designs == 6

@@ -30,14 +30,17 @@ def output_folder(args: argparse.Namespace, folder: Any, flag: str = "--out") ->
     )
 
 
-def add_output_options(p: argparse.ArgumentParser, *, force: bool = True) -> None:
-    """Add ``--accept-failed-checks`` (and ``--force``) to a subcommand."""
-    p.add_argument(
-        "--accept-failed-checks",
-        action="store_true",
-        help="write and keep a result that fails its own self-checks (they are recorded); "
-        "without it such a run writes nothing and exits with status 3",
-    )
+def add_output_options(
+    p: argparse.ArgumentParser, *, force: bool = True, checks: bool = True
+) -> None:
+    """Add ``--accept-failed-checks`` (unless the command has no checks) and ``--force``."""
+    if checks:
+        p.add_argument(
+            "--accept-failed-checks",
+            action="store_true",
+            help="write and keep a result that fails its own self-checks (they are recorded); "
+            "without it such a run writes nothing and exits with status 3",
+        )
     if force:
         p.add_argument(
             "--force",

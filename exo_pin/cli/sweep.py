@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from ._outputs import add_output_options
+
 
 def add(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -43,6 +45,7 @@ def add(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--chunk-size", type=int, default=None, help="designs per task (default ~1 s)")
     p.add_argument("--resume", action="store_true", help="compute only the chunks not on disk")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_output_options(p, checks=False)
     p.set_defaults(func=run)
 
 
@@ -56,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
     from ..sweep.gaits import load_sweep_gaits
     from ..sweep.run import run_sweep
     from ..sweep.space import SweepSpecError, grid_space, lhs_space
+    from ._outputs import output_folder
 
     if args.wearer is not None or args.load_kg is not None:
         raise ExoPinError(
@@ -83,14 +87,19 @@ def run(args: argparse.Namespace) -> int:
     print(f"sweep: {len(space)} designs ({space.spec}) × {len(gaits)} gaits, {where}", flush=True)
     t0 = time.perf_counter()
     try:
-        res = run_sweep(
-            space, base, gaits, args.out, scheduler=args.scheduler, workers=workers,
-            serial=args.serial, resume=args.resume, chunk_size=args.chunk_size,
-            progress=not args.no_progress,
-        )  # fmt: skip
+        with output_folder(args, args.out) as folder:
+            res = run_sweep(
+                space, base, gaits, args.out, scheduler=args.scheduler, workers=workers,
+                serial=args.serial, resume=args.resume, chunk_size=args.chunk_size,
+                progress=not args.no_progress, folder=folder,
+            )  # fmt: skip
     except KeyboardInterrupt:
         chunks = os.path.join(args.out, "chunks")
-        n = len([f for f in os.listdir(chunks) if f.endswith(".parquet")])
+        n = (
+            len([f for f in os.listdir(chunks) if f.endswith(".parquet")])
+            if os.path.isdir(chunks)
+            else 0
+        )
         print(f"\ninterrupted: {n} finished chunk(s) are in {chunks}; run the same command "
               "with --resume to compute the rest", file=sys.stderr)  # fmt: skip
         return 130
@@ -116,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
         f"{s['objective_worst_Nm']:.3f} N·m (k = {s['k_N_per_mm']:.4g} N/mm, F0 = "
         f"{s['F0_N']:.4g} N)" + ("" if s["feasible"] else f"; infeasible: {s['reason']}")
     )
-    for name in ("sweep.parquet", "best.json", "pareto.png"):
-        print(f"wrote {os.path.join(args.out, name)}")
+    for written in folder.written:
+        print(f"wrote {written.path}")
     print(f"done in {time.perf_counter() - t0:.1f} s")
     return 0

@@ -1,8 +1,11 @@
-"""What a sweep writes: per-chunk and final parquet tables, ``best.json`` and the Pareto PNG."""
+"""What a sweep writes: per-chunk and final parquet tables, ``best.json`` and the Pareto PNG.
+
+The chunks are written here (:func:`write_table`, atomic); the final files go through the run's
+:class:`~exo_pin.report.output_folder.OutputFolder`.
+"""
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,6 +23,7 @@ __all__ = [
     "plot_pareto",
     "rows_table",
     "schema",
+    "summary_columns",
     "write_table",
 ]
 
@@ -60,17 +64,19 @@ ROW_GROUP = 65_536
 depend on how the designs were split into tasks)."""
 
 
-def concat_chunks(paths: Sequence[Path], out: Path, names: Sequence[str]) -> Any:
-    """Stream the chunk files, in order, into ``out`` (memory bounded by one row group); returns
-    the design-level columns the summaries need (see :func:`design_table`)."""
+def concat_chunks(paths: Sequence[Path], out: Path, names: Sequence[str]) -> None:
+    """Stream the chunk files, in order, into ``out`` (memory bounded by one row group).
+
+    ``out`` is written in place: the caller gives a temporary path and renames it (see
+    :meth:`exo_pin.report.output_folder.OutputFolder.write_with`).
+    """
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     sch = schema(names)
-    tmp = out.with_name(f".{out.name}.tmp")
     pending: list[Any] = []
     rows = 0
-    with pq.ParquetWriter(tmp, sch) as writer:
+    with pq.ParquetWriter(out, sch) as writer:
         for p in paths:
             pending.append(pq.read_table(p, schema=sch))
             rows += pending[-1].num_rows
@@ -80,9 +86,16 @@ def concat_chunks(paths: Sequence[Path], out: Path, names: Sequence[str]) -> Any
                 pending, rows = [table.slice(ROW_GROUP)], table.num_rows - ROW_GROUP
         if rows:
             writer.write_table(pa.concat_tables(pending), row_group_size=ROW_GROUP)
-    os.replace(tmp, out)
+
+
+def summary_columns(path: Path, names: Sequence[str]) -> Any:
+    """The columns of ``sweep.parquet`` the summaries need (see :func:`design_table`)."""
+    import pyarrow.parquet as pq
+
     keep = [*names, *ROW_COLUMNS]
-    return pq.read_table(out, columns=[c for c in keep if c not in ("gait", "reason")] + ["reason"])
+    return pq.read_table(
+        path, columns=[c for c in keep if c not in ("gait", "reason")] + ["reason"]
+    )
 
 
 def design_table(table: Any, names: Sequence[str]) -> dict[str, np.ndarray]:
@@ -117,9 +130,10 @@ def _design_record(d: dict[str, np.ndarray], i: int, names: Sequence[str]) -> di
 
 
 def best_designs(
-    table: Any, names: Sequence[str], baseline: dict[str, Any] | None, path: Path
+    table: Any, names: Sequence[str], baseline: dict[str, Any] | None
 ) -> dict[str, Any]:
-    """The best feasible design by the mean and by the worst case over the gaits → ``path``."""
+    """The best feasible design by the mean and by the worst case over the gaits
+    (``best.json``'s document)."""
     d = design_table(table, names)
     feasible = d["feasible"].astype(bool)
     doc: dict[str, Any] = {
@@ -138,7 +152,6 @@ def best_designs(
         doc["best_by_worst"] = _design_record(
             d, int(idx[np.argmin(d["objective_worst_Nm"][idx])]), names
         )
-    path.write_text(json.dumps(doc, indent=2) + "\n")
     return doc
 
 

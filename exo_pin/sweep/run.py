@@ -25,14 +25,25 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ExoPinError
+from ..errors import ExoPinError, OutputConflictError
 from ..mechanism.params import LegParams
+from ..report.output_folder import OutputFolder
 from .evaluate import evaluate_chunk, evaluate_design
 from .gaits import SweepGait
-from .outputs import best_designs, concat_chunks, plot_pareto, rows_table, write_table
+from .outputs import (
+    best_designs,
+    concat_chunks,
+    plot_pareto,
+    rows_table,
+    summary_columns,
+    write_table,
+)
 from .space import DesignSpace
 
-__all__ = ["SweepResult", "chunk_table", "run_sweep"]
+__all__ = ["NAMES", "SweepResult", "chunk_table", "run_sweep"]
+
+NAMES = ("sweep.parquet", "best.json", "pareto.png")
+"""The final files of a sweep in its output folder (besides ``chunks/``)."""
 
 TARGET_CHUNK_S = 1.0
 """The time one chunk should take on one worker [s]."""
@@ -98,11 +109,30 @@ def _chunk_size(space: DesignSpace, base: LegParams, gaits: Sequence[SweepGait])
     return int(max(1, min(len(space), round(TARGET_CHUNK_S / per))))
 
 
+def _is_chunk_folder(folder: Path) -> bool:
+    """Whether ``folder`` is a sweep's chunk folder (it holds a chunk manifest)."""
+    try:
+        doc = json.loads((folder / "manifest.json").read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return False
+    return isinstance(doc, dict) and "fingerprint" in doc
+
+
 def _prepare(
-    out: Path, fingerprint: str, n_designs: int, resume: bool, chunk_size: Callable[[], int]
+    out: Path,
+    fingerprint: str,
+    n_designs: int,
+    resume: bool,
+    chunk_size: Callable[[], int],
+    output: OutputFolder,
 ) -> int:
     folder = out / "chunks"
     manifest = folder / "manifest.json"
+    if folder.exists() and not output.force and not _is_chunk_folder(folder):
+        raise OutputConflictError(
+            f"{folder}: exists and is not a sweep's chunk folder (no chunk manifest): move it, "
+            f"choose another {output.flag}, or pass {output.force_flag} to replace it"
+        )
     if resume and manifest.is_file():
         doc = json.loads(manifest.read_text())
         if doc.get("fingerprint") != fingerprint or doc.get("n_designs") != n_designs:
@@ -133,24 +163,37 @@ def run_sweep(
     resume: bool = False,
     chunk_size: int | None = None,
     progress: bool = True,
+    force: bool = False,
+    folder: OutputFolder | None = None,
 ) -> SweepResult:
     """Evaluate every design on every gait and write the outputs (see the module docstring).
+
+    The final ``sweep.parquet``, ``best.json`` and ``pareto.png`` go through ``folder`` (an
+    entered :class:`~exo_pin.report.output_folder.OutputFolder` on ``out``; by default one is
+    opened here, replacing files exo-pin did not write only when ``force``).
 
     Raises:
         ExoPinError: no designs or gaits, a resume that does not match the chunks on disk, or a
             scheduler that cannot be reached.
+        OutputConflictError: an output (or a ``chunks`` folder) is the user's, not forced.
     """
     if len(space) == 0 or not gaits:
         raise ExoPinError("a sweep needs at least one design and one gait")
     if chunk_size is not None and chunk_size < 1:
         raise ExoPinError(f"the chunk size must be >= 1 design, however it is {chunk_size}")
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    if folder is None:
+        with OutputFolder(out, "sweep", force=force) as opened:
+            return run_sweep(
+                space, base, gaits, out, scheduler=scheduler, workers=workers, serial=serial,
+                resume=resume, chunk_size=chunk_size, progress=progress, folder=opened,
+            )  # fmt: skip
+    folder.check_free(*NAMES)  # before the work
 
     def pick_size() -> int:
         return chunk_size if chunk_size else _chunk_size(space, base, gaits)
 
-    size = _prepare(out, _fingerprint(space, base, gaits), len(space), resume, pick_size)
+    size = _prepare(out, _fingerprint(space, base, gaits), len(space), resume, pick_size, folder)
     n_chunks = -(-len(space) // size)
     paths = [out / "chunks" / f"chunk-{c:06d}.parquet" for c in range(n_chunks)]
     todo = [c for c in range(n_chunks) if not paths[c].is_file()]
@@ -180,7 +223,8 @@ def run_sweep(
         )
     if serial or not todo:
         compute_s = time.perf_counter() - t0
-    table = concat_chunks(paths, out / "sweep.parquet", space.names)
+    final = folder.write_with("sweep.parquet", lambda tmp: concat_chunks(paths, tmp, space.names))
+    table = summary_columns(final, space.names)
     baseline_values = {n: float(getattr(base, n)) for n in space.names}
     rows = evaluate_design(-1, baseline_values, base, gaits)
     baseline = {
@@ -192,8 +236,9 @@ def run_sweep(
         "objective_mean_Nm": rows[0]["objective_mean_Nm"],
         "objective_worst_Nm": rows[0]["objective_worst_Nm"],
     }
-    best = best_designs(table, space.names, baseline, out / "best.json")
-    plot_pareto(table, space.names, out / "pareto.png")
+    best = best_designs(table, space.names, baseline)
+    folder.write_text("best.json", json.dumps(best, indent=2) + "\n")
+    folder.write_with("pareto.png", lambda tmp: plot_pareto(table, space.names, tmp))
     return SweepResult(out, len(space), len(gaits), n_chunks, size, len(todo), compute_s, best)
 
 
