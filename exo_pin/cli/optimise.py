@@ -77,10 +77,6 @@ def run(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     vary = parse_vary(args.vary)
-    if args.wearer is not None:
-        from .optimise_wearer import run_wearer
-
-        return run_wearer(args, vary)
     weights = None
     if args.weights is not None:
         try:
@@ -103,6 +99,10 @@ def run(args: argparse.Namespace) -> int:
     in_range(args.force_max, "--force-max", 1.0, 50_000.0, "N")
     if args.samples is not None:
         in_range(args.samples, "--samples", MIN_SAMPLES, 100_000, "samples per cycle")
+    if args.wearer is not None:
+        from .optimise_wearer import run_wearer
+
+        return run_wearer(args, vary)
     with output_folder(args, args.out) as folder:
         folder.check_free("optimise.json", "optimise.png")
         return _design(args, folder, vary, weights, t0)

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ._args import pair
+
+if TYPE_CHECKING:
+    from ..selfcheck import Check
 
 
 def _table(rows: list[Any], unit: str) -> str:
@@ -26,20 +29,67 @@ def _table(rows: list[Any], unit: str) -> str:
     return "\n".join(lines)
 
 
+def _checks(o: Any, bounds: Any) -> list[Check]:
+    """One load's self-checks: the exact optimum no worse than IPOPT's point, nor than no
+    spring when k = 0 and F0 = 0 lie inside the bounds."""
+    from ..selfcheck import at_least
+
+    tag = f"{o.load_kg:g} kg"
+    scale = max(1.0, abs(o.value))
+    out = [
+        at_least(
+            f"exact optimum no worse than IPOPT's point ({tag})",
+            o.ipopt_value - o.value,
+            -IPOPT_REL_TOL * scale,
+            o.unit,
+            detail=f"IPOPT's point (smoothed problem) minus the optimum, exact objective; "
+            f"limit {IPOPT_REL_TOL:g} of max(1, optimum)",
+            hint="the exact search missed the optimum: report this with the inputs",
+        )
+    ]
+    if bounds.k_min_N_per_m <= 0 <= bounds.k_max_N_per_m and (
+        bounds.F0_min_N <= 0 <= bounds.F0_max_N
+    ):
+        out.append(
+            at_least(
+                f"optimum no worse than no spring ({tag})",
+                o.value_no_spring - o.value,
+                -1e-9 * max(1.0, abs(o.value_no_spring)),
+                o.unit,
+                detail="no spring minus the optimum; k = 0, F0 = 0 lie inside the bounds",
+                hint="the exact search missed the optimum: report this with the inputs",
+            )
+        )
+    return out
+
+
+IPOPT_REL_TOL = 1e-6
+"""How far below the exact optimum IPOPT's point may come (its bounds hold to ~1e-8)."""
+
+
 def run_wearer(args: argparse.Namespace, vary: tuple[str, ...]) -> int:
     """Run the wearer's spring design and write ``DIR/optimise.json``."""
+    from ._outputs import output_folder
+
+    with output_folder(args, args.out) as folder:
+        folder.check_free("optimise.json")  # before the work
+        return _run_wearer(args, vary, folder)
+
+
+def _run_wearer(args: argparse.Namespace, vary: tuple[str, ...], folder: Any) -> int:
     import dataclasses
     import json
     import time
-    from pathlib import Path
 
     from ..design.fixed_geometry import DesignBounds
     from ..mechanism.params import load_params
+    from ..selfcheck import checks_record
     from ..wearer.mount import load_mount
     from ..wearer.spring_choice import LITERATURE_K_N_PER_MM, optimise_for_wearer
     from ..wearer.spring_design import select_coordinates
     from ..wearer.study import ASSUMPTIONS
     from ..wearer.trial import load_trial
+    from ._outputs import enforce_checks
 
     t0 = time.perf_counter()
     print(f"[1/3] reading the trial and running the ID tool's steps: {args.wearer}", flush=True)
@@ -99,11 +149,8 @@ def run_wearer(args: argparse.Namespace, vary: tuple[str, ...]) -> int:
     record["assumptions"] = list(ASSUMPTIONS)
     if len(results) > 1:
         record["without_load"] = results[1].record()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    print("[3/3] writing the record", flush=True)
-    path = out / "optimise.json"
-    path.write_text(json.dumps(record, indent=2) + "\n")
+    checks = [c for o in results for c in _checks(o, bounds)]
+    record["self_checks"] = checks_record(checks)
     print()
     print(f"the spring for walking on {tr.source}: {', '.join(main.problem.coordinates)}")
     print(_table(results, main.unit))
@@ -124,6 +171,9 @@ def run_wearer(args: argparse.Namespace, vary: tuple[str, ...]) -> int:
                 f"a5 > {o.stroke_limit_a5_mm:.2f} mm"
             )
     print()
+    enforce_checks(checks, args)
+    print("[3/3] writing the record", flush=True)
+    path = folder.write_text("optimise.json", json.dumps(record, indent=2) + "\n")
     print(f"wrote {path}")
     print(f"done in {time.perf_counter() - t0:.1f} s")
     return 0
