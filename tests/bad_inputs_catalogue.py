@@ -907,6 +907,23 @@ CASES: list[Case] = [
         setup=text("s.xml", "<OpenSimDocument/>"),
     ),
     _c("id-lowpass-text", "id --model m.osim --motion x.mot --lowpass-hz six", 2, "--lowpass-hz"),
+    _c(
+        "id-out-users-sto",
+        "id --model {tmp}/m.osim --motion {tmp}/x.mot --out {tmp}/o",
+        2,
+        "inverse_dynamics.sto",
+        "not written by exo-pin",
+        "--force",
+        setup=text("o/inverse_dynamics.sto", "my own results\n"),
+    ),
+    _c(
+        "id-out-users-png",
+        "id --setup {tmp}/s.xml --out {tmp}/o",
+        2,
+        "id_moments.png",
+        "not written by exo-pin",
+        setup=text("o/id_moments.png", BINARY),
+    ),
     # --- wearer (the device on the wearer) ---------------------------------------------------
     _c(
         "wearer-load-negative",
@@ -955,10 +972,54 @@ CASES: list[Case] = [
         "metres",
         setup=params(sub("l3_mm = 410.0", "l3_mm = 0.41")),
     ),
+    _c(
+        "wearer-out-users-json",
+        "wearer --setup {tmp}/s.xml --out {tmp}/o",
+        2,
+        "summary.json",
+        "not written by exo-pin",
+        "--force",
+        setup=text("o/summary.json", "{}\n"),
+    ),
+    _c(
+        "wearer-out-users-sto",
+        "wearer --model {tmp}/m.osim --motion {tmp}/x.mot --external-loads {tmp}/g.xml "
+        "--out {tmp}/o",
+        2,
+        "wearer.sto",
+        "not written by exo-pin",
+        setup=text("o/wearer.sto", "mine\n"),
+    ),
+    _c(
+        "optimise-wearer-out-users-json",
+        "optimise --wearer {tmp}/s.xml --out {tmp}/o",
+        2,
+        "optimise.json",
+        "not written by exo-pin",
+        "--force",
+        setup=text("o/optimise.json", "{}\n"),
+    ),
     # --- links (loads along the rear chain) --------------------------------------------------
     _c("links-stations-10", "links --stations 10 --out {tmp}/o", 2, "stations", "at least 21"),
     _c("links-modes-9", "links --modes 9 --out {tmp}/o", 2, "--modes"),
     _c("links-samples-3", "links --samples 3 --out {tmp}/o", 2, "--samples"),
+    _c(
+        "links-out-users-csv",
+        "links --out {tmp}/o",
+        2,
+        "links.csv",
+        "not written by exo-pin",
+        "--force",
+        setup=text("o/links.csv", "my own table\n"),
+    ),
+    _c(
+        "links-out-users-json",
+        "links --out {tmp}/o",
+        2,
+        "links.json",
+        "not written by exo-pin",
+        setup=text("o/links.json", "{}\n"),
+    ),
     # --- sweep (design sweeps on Dask) -------------------------------------------------------
     _c("sweep-grid-reversed", "sweep --grid a5_mm=20:10:3 --out {tmp}/o", 2, "below LO 20"),
     _c(
@@ -966,6 +1027,23 @@ CASES: list[Case] = [
         "sweep --grid nosuch_mm=1:2:2 --out {tmp}/o",
         2,
         "unknown parameter 'nosuch_mm'",
+    ),
+    _c(
+        "sweep-out-users-best",
+        "sweep --grid a5_mm=20:40:2 --serial --no-progress --out {tmp}/o",
+        2,
+        "best.json",
+        "not written by exo-pin",
+        "--force",
+        setup=text("o/best.json", "{}\n"),
+    ),
+    _c(
+        "sweep-out-users-chunks",
+        "sweep --grid a5_mm=20:40:2 --serial --no-progress --out {tmp}/o",
+        2,
+        "chunks",
+        "not a sweep's chunk folder",
+        setup=text("o/chunks/notes.txt", "my notes\n"),
     ),
 ]
 
