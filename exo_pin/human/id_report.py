@@ -219,13 +219,32 @@ def id_checks(result: InverseDynamicsResult) -> list[Check]:
 
 
 def write_outputs(
-    result: InverseDynamicsResult, folder: OutputFolder, record: dict[str, Any]
+    result: InverseDynamicsResult,
+    folder: OutputFolder | str | Path,
+    record: dict[str, Any] | None = None,
+    *,
+    force: bool = False,
 ) -> tuple[Path, Path, Path]:
-    """Write the ``.sto``, the summary ``record`` and the figure through ``folder``.
+    """Write the ``.sto``, the summary and the figure through an output folder.
+
+    Args:
+        result: the run.
+        folder: an entered :class:`~exo_pin.report.output_folder.OutputFolder`, or a folder
+            path (an output folder is opened on it, ``force`` replacing files exo-pin did not
+            write).
+        record: the summary to write (default: :func:`summary` with the self-checks).
 
     Raises:
         OutputConflictError: a target is the user's and the folder is not forced.
     """
+    from ..report.output_folder import OutputFolder
+    from ..selfcheck import checks_record
+
+    if not isinstance(folder, OutputFolder):
+        with OutputFolder(folder, "id", force=force) as opened:
+            return write_outputs(result, opened, record)
+    if record is None:
+        record = {**summary(result), "self_checks": checks_record(id_checks(result))}
     text = format_storage(
         "Inverse Dynamics Generalized Forces",
         result.labels,
