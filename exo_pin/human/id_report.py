@@ -199,7 +199,7 @@ def id_checks(result: InverseDynamicsResult) -> list[Check]:
             "s",
             detail=f"{t.size} frames; {where} runs {first:.4f}–{last:.4f} s; "
             f"limit {FRAME_TOLERANCE:.0%} of its frame interval",
-            hint="the output extrapolates the motion: give --start/--end inside the file's time",
+            hint="the output extrapolates the motion: ask for a time range inside the file's",
         ),
         at_most(
             "non-finite generalized forces",
