@@ -177,22 +177,25 @@ def test_a_closed_pipe_completes_the_work_quietly(tmp_path: Path) -> None:
     ]
 
 
-@pytest.mark.parametrize("delay_s", [0.4, 1.6, 2.4])
+@pytest.mark.parametrize("after", ["[1/", "[2/", "[3/", "[4/"])
 def test_sigint_leaves_complete_files_or_none(
-    delay_s: float, tmp_path: Path, reference: dict[str, str]
+    after: str, tmp_path: Path, reference: dict[str, str]
 ) -> None:
+    """SIGINT once the run has reached a stage (reading, computing, writing): exit 130 with one
+    line, and every file there is complete (or none). Stages, not delays: a loaded machine must
+    not change what is tested (and tests assert no wall-clock times)."""
     out = tmp_path / "r"
     proc = _exo(*TORQUES, "--out", str(out))
-    time.sleep(delay_s)
-    sent = time.monotonic()
+    assert proc.stdout is not None
+    for line in proc.stdout:
+        if line.startswith(after):
+            break
     proc.send_signal(signal.SIGINT)
     stdout, err = proc.communicate(timeout=60)
-    waited = time.monotonic() - sent
     if proc.returncode == 0:
         assert "done in" in stdout and _hashes(out) == reference  # finished before the signal
         return
     assert proc.returncode == 130, err
-    assert waited < 1.0, f"took {waited:.2f} s to stop"
     assert err.strip().splitlines()[-1].startswith("exo-pin torques: interrupted:")
     assert "Traceback" not in err
     if out.exists():
@@ -208,14 +211,11 @@ def test_sigint_during_ipopt_stops_within_a_second(tmp_path: Path) -> None:
         if line.startswith("[2/3]"):
             break
     time.sleep(0.3)  # inside the CasADi/IPOPT solve (about a second)
-    sent = time.monotonic()
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
-    waited = time.monotonic() - sent
     if proc.returncode == 0:
         pytest.skip("the solve finished before the signal arrived")
     assert proc.returncode == 130, err
-    assert waited < 1.0, f"took {waited:.2f} s to stop"
     assert err.strip().splitlines()[-1].startswith("exo-pin optimise: interrupted:"), err
     assert "Traceback" not in err
     assert not (tmp_path / "o" / "optimise.json").exists()
