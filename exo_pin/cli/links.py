@@ -21,7 +21,28 @@ def add(sub: argparse._SubParsersAction) -> None:
         help="gait file (.mot/.sto/.gcd/.csv); default: "
         "the normative curves shipped with gaitutils",
     )
-    p.add_argument("--side", default="r", choices=("r", "l"), help="which leg (default r)")
+    p.add_argument(
+        "--side",
+        default=None,
+        choices=("r", "l"),
+        help="which leg (default r); with --wearer: the device on this leg only (default both)",
+    )
+    p.add_argument(
+        "--wearer",
+        default=None,
+        metavar="SETUP.xml",
+        help="the device on the wearer: an OpenSim ID setup (model, motion, ground reactions); "
+        "writes DIR/<side>/ per device leg",
+    )
+    p.add_argument(
+        "--mount", default=None, metavar="FILE", help="with --wearer: mount TOML (default: shipped)"
+    )
+    p.add_argument(
+        "--load-kg",
+        type=number_arg("kg"),
+        default=None,
+        help="with --wearer: carried load [kg] (default: the mount's, 20 kg)",
+    )
     p.add_argument(
         "--stiffness",
         type=number_arg("N/mm"),
@@ -54,7 +75,26 @@ def add(sub: argparse._SubParsersAction) -> None:
         help="bending modes per flexible link (default 3)",
     )
     p.add_argument("--out", default="results", help="output folder (default results/)")
-    p.set_defaults(func=run)
+    p.set_defaults(func=dispatch)
+
+
+def dispatch(args: argparse.Namespace) -> int:
+    """The wearer variant with ``--wearer``, else the swing-leg torque study."""
+    from ..errors import ParameterError
+
+    if args.wearer is None:
+        if args.mount is not None or args.load_kg is not None:
+            raise ParameterError("--mount and --load-kg need --wearer SETUP.xml")
+        args.side = args.side or "r"
+        return run(args)
+    if args.gait is not None or args.samples is not None:
+        raise ParameterError(
+            "--wearer takes the motion from its ID setup: drop --gait and --samples"
+        )
+    from .links_wearer import run as run_wearer
+
+    args.wearer_side = args.side
+    return run_wearer(args)
 
 
 def run(args: argparse.Namespace) -> int:
