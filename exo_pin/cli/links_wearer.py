@@ -17,9 +17,10 @@ import numpy as np
 from ..links.loads import LINK_NAMES
 from ..links.study import CSV_COLUMNS, LinksStudy
 from ..links.wearer_links import plot_wearer_deflection, run_wearer_links, wearer_csv_rows
+from ..wearer.trial import WearerTrial
 
 
-def _stride_period(trial, side: str) -> float | None:  # type: ignore[no-untyped-def]
+def _stride_period(trial: WearerTrial, side: str) -> float | None:
     """Heel strike to heel strike of ``side``'s foot in the trial, if it holds a full cycle."""
     for ev in trial.id_result.events:
         if ev.side == side and len(ev.heel_strikes) >= 2:
