@@ -248,11 +248,9 @@ def test_external_scheduler_equals_serial(tmp_path, base, gaits):
             p.wait(timeout=30)
 
 
-def test_cli_refuses_what_does_not_exist_yet(capsys):
-    assert main(["sweep", "--grid", "a5_mm=20:40:2", "--wearer", "setup.xml"]) == 2
-    assert "need the exoskeleton-on-the-wearer model, which does not exist yet" in (
-        capsys.readouterr().err
-    )
+def test_cli_refuses_inconsistent_options(capsys):
+    assert main(["sweep", "--grid", "a5_mm=20:40:2", "--mount", "m.toml"]) == 2
+    assert "--load-kg and --mount go with --wearer" in capsys.readouterr().err
     assert main(["sweep", "--lhs", "10"]) == 2
     assert "--lhs N needs --ranges NAME=LO:HI" in capsys.readouterr().err
 

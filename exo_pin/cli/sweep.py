@@ -22,17 +22,24 @@ def add(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--gaits",
         nargs="+",
-        default=["default-variants"],
+        default=None,
         help="gait files, folders, or default-variants (normal.gcd mean, ±1 SD, ±2 SD at three "
-        "stride times; the default)",
+        "stride times; the default) for the swing-leg model",
     )
     p.add_argument("--side", default="r", choices=("r", "l"), help="which leg (default r)")
     p.add_argument("--samples", type=int, default=100, help="samples per cycle (default 100)")
     p.add_argument(
         "--objective", default="rms", choices=("rms",), help="rms torque [N·m] (exact; default)"
     )
-    p.add_argument("--load-kg", default=None, help="carried loads (needs the wearer model)")
-    p.add_argument("--wearer", default=None, help="sweep on the wearer model (not available yet)")
+    p.add_argument(
+        "--load-kg", default=None, help="with --wearer: carried loads LIST [kg] (default: mount's)"
+    )
+    p.add_argument(
+        "--wearer",
+        default=None,
+        help="sweep on the wearer model: ID setups SETUP.xml[,SETUP2.xml...] (every trial × load)",
+    )
+    p.add_argument("--mount", default=None, help="with --wearer: mount TOML (default: shipped)")
     p.add_argument("--params", default=None, help="parameter TOML (default: urdf/exo_leg.toml)")
     p.add_argument("--out", default="results/sweep", help="output folder (default results/sweep)")
     p.add_argument("--scheduler", default=None, help="an existing Dask scheduler tcp://HOST:PORT")
@@ -57,11 +64,10 @@ def run(args: argparse.Namespace) -> int:
     from ..sweep.run import run_sweep
     from ..sweep.space import SweepSpecError, grid_space, lhs_space
 
-    if args.wearer is not None or args.load_kg is not None:
-        raise ExoPinError(
-            "--wearer and --load-kg need the exoskeleton-on-the-wearer model, which does not "
-            "exist yet; sweep on the study's swing-leg model (without these options)"
-        )
+    if args.wearer is None and (args.load_kg is not None or args.mount is not None):
+        raise ExoPinError("--load-kg and --mount go with --wearer SETUP.xml (the wearer model)")
+    if args.wearer is not None and args.gaits is not None:
+        raise ExoPinError("--gaits is for the swing-leg model; --wearer takes its trials' setups")
     if args.lhs is not None:
         if args.ranges is None:
             raise SweepSpecError("--ranges", "", "--lhs N needs --ranges NAME=LO:HI,...")
@@ -72,8 +78,12 @@ def run(args: argparse.Namespace) -> int:
         space = grid_space(args.grid)
     if args.samples < 8:
         raise ExoPinError(f"--samples must be an integer >= 8, however it is {args.samples}")
+    if args.wearer is not None:
+        from .sweep_wearer import run_wearer
+
+        return run_wearer(args, space)
     base = load_params(args.params or DEFAULT_PARAMS_PATH)
-    gaits = load_sweep_gaits(list(args.gaits), args.samples, side=args.side)
+    gaits = load_sweep_gaits(list(args.gaits or ["default-variants"]), args.samples, side=args.side)
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
     where = (
         "in this process" if args.serial

@@ -24,26 +24,29 @@ __all__ = [
 ]
 
 _INT = ("design", "gait_index")
-_STR = ("gait", "reason")
+_STR = ("gait", "reason", "trial")
 _BOOL = ("feasible", "in_stroke")
 
 
-def schema(names: Sequence[str]) -> Any:
-    """The pyarrow schema of a sweep table: the swept parameters, then :data:`ROW_COLUMNS`."""
+def schema(names: Sequence[str], columns: Sequence[str] = ROW_COLUMNS) -> Any:
+    """The pyarrow schema of a sweep table: the swept parameters, then ``columns`` (by default
+    :data:`ROW_COLUMNS`; the wearer sweep's are :func:`exo_pin.sweep.wearer_eval.row_columns`)."""
     import pyarrow as pa
 
     fields = [pa.field(n, pa.float64()) for n in names]
-    for c in ROW_COLUMNS:
+    for c in columns:
         kind = pa.int64() if c in _INT else pa.string() if c in _STR else pa.float64()
         fields.append(pa.field(c, pa.bool_() if c in _BOOL else kind))
     return pa.schema(fields)
 
 
-def rows_table(rows: list[dict[str, Any]], names: Sequence[str]) -> Any:
+def rows_table(
+    rows: list[dict[str, Any]], names: Sequence[str], columns: Sequence[str] = ROW_COLUMNS
+) -> Any:
     """The rows as a pyarrow table of :func:`schema` (built where the rows were computed)."""
     import pyarrow as pa
 
-    return pa.Table.from_pylist(rows, schema=schema(names))
+    return pa.Table.from_pylist(rows, schema=schema(names, columns))
 
 
 def write_table(path: Path, table: Any) -> None:
@@ -60,13 +63,15 @@ ROW_GROUP = 65_536
 depend on how the designs were split into tasks)."""
 
 
-def concat_chunks(paths: Sequence[Path], out: Path, names: Sequence[str]) -> Any:
+def concat_chunks(
+    paths: Sequence[Path], out: Path, names: Sequence[str], columns: Sequence[str] = ROW_COLUMNS
+) -> Any:
     """Stream the chunk files, in order, into ``out`` (memory bounded by one row group); returns
     the design-level columns the summaries need (see :func:`design_table`)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    sch = schema(names)
+    sch = schema(names, columns)
     tmp = out.with_name(f".{out.name}.tmp")
     pending: list[Any] = []
     rows = 0
@@ -81,8 +86,8 @@ def concat_chunks(paths: Sequence[Path], out: Path, names: Sequence[str]) -> Any
         if rows:
             writer.write_table(pa.concat_tables(pending), row_group_size=ROW_GROUP)
     os.replace(tmp, out)
-    keep = [*names, *ROW_COLUMNS]
-    return pq.read_table(out, columns=[c for c in keep if c not in ("gait", "reason")] + ["reason"])
+    keep = [*names, *columns]
+    return pq.read_table(out, columns=[c for c in keep if c not in _STR] + ["reason"])
 
 
 def design_table(table: Any, names: Sequence[str]) -> dict[str, np.ndarray]:

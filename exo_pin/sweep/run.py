@@ -215,16 +215,20 @@ def _warm_up() -> None:
 def _run_dask(
     todo: list[int],
     designs: Callable[[int], list[tuple[int, dict[str, float]]]],
-    base: LegParams,
-    gaits: Sequence[SweepGait],
+    base: Any,
+    gaits: Sequence[Any],
     paths: list[Path],
     names: Sequence[str],
     scheduler: str | None,
     workers: int | None,
     tick: Callable[[int], object],
+    task: Callable[..., Any] = chunk_table,
 ) -> float:
     """Submit the chunks, write each as it finishes; returns the computing time [s] (from the
-    scatter of the gaits to the last chunk written, without starting the cluster)."""
+    scatter of the gaits to the last chunk written, without starting the cluster).
+
+    ``task(designs, base, gaits, names)`` computes a chunk's table (:func:`chunk_table`, or the
+    wearer sweep's); ``base`` and ``gaits`` are scattered once to every worker."""
     import dask
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -251,7 +255,7 @@ def _run_dask(
         t0 = time.perf_counter()
         shared = client.scatter({"gaits": list(gaits), "base": base}, broadcast=True)
         futures = {
-            client.submit(chunk_table, designs(c), shared["base"], shared["gaits"], names,
+            client.submit(task, designs(c), shared["base"], shared["gaits"], names,
                           pure=False, key=f"exo-pin-chunk-{c}-{id(paths)}"): c
             for c in todo
         }  # fmt: skip

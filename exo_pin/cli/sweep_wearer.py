@@ -1,0 +1,110 @@
+"""``exo-pin sweep --wearer SETUP.xml[,...]``: the geometry sweep on the wearer model."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import time
+from typing import Any
+
+
+def _loads(text: str | None, mount: Any) -> tuple[float, ...]:
+    """``--load-kg 0,20`` → the loads [kg], each checked by the mount's load limits."""
+    from ..errors import ParameterError
+
+    if text is None:
+        return (float(mount.load_kg),)
+    out: list[float] = []
+    for item in str(text).split(","):
+        item = item.strip()
+        try:
+            kg = float(item)
+        except ValueError:
+            raise ParameterError(
+                f"--load-kg: {item!r} is not a number; expected a list of loads in kg such as 0,20",
+                options=("load_kg",),
+            ) from None
+        if not math.isfinite(kg):
+            raise ParameterError(f"--load-kg: {item!r} is not finite", options=("load_kg",))
+        kg = float(mount.with_load(kg).load_kg)
+        if kg in out:
+            raise ParameterError(f"--load-kg: {kg:g} kg is given twice", options=("load_kg",))
+        out.append(kg)
+    return tuple(out)
+
+
+def run_wearer(args: argparse.Namespace, space: Any) -> int:
+    """Read the trials, run :func:`exo_pin.sweep.wearer_eval.run_wearer_sweep`, report."""
+    import dataclasses
+    import sys
+
+    from ..errors import WearerError
+    from ..mechanism.params import DEFAULT_PARAMS_PATH, load_params
+    from ..sweep.wearer_eval import WearerSetting, run_wearer_sweep, sweep_trial
+    from ..wearer.mount import load_mount
+    from ..wearer.trial import load_trial
+
+    mount = load_mount(args.mount) if args.mount else load_mount()
+    loads = _loads(args.load_kg, mount)
+    params = load_params(args.params or DEFAULT_PARAMS_PATH)
+    setups = [s.strip() for s in str(args.wearer).split(",") if s.strip()]
+    if not setups:
+        raise WearerError("--wearer: no ID setup given", hint="give SETUP.xml[,SETUP2.xml...]")
+    trials = [sweep_trial(load_trial(s)) for s in setups]
+    names = [t.name for t in trials]
+    for i, t in enumerate(trials):  # unique labels, as the swing-leg gaits
+        if names.count(t.name) > 1:
+            trials[i] = dataclasses.replace(t, name=f"{t.name}#{names[: i + 1].count(t.name)}")
+    setting = WearerSetting(params, mount, loads)
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    where = (
+        "in this process" if args.serial
+        else f"on {args.scheduler}" if args.scheduler
+        else f"on a local Dask cluster of {workers} worker(s)"
+    )  # fmt: skip
+    print(
+        f"sweep on the wearer: {len(space)} designs ({space.spec}) × {len(trials)} trial(s) × "
+        f"loads {', '.join(f'{m:g}' for m in loads)} kg, {where}",
+        flush=True,
+    )
+    t0 = time.perf_counter()
+    try:
+        res = run_wearer_sweep(
+            space, setting, trials, args.out, scheduler=args.scheduler, workers=workers,
+            serial=args.serial, resume=args.resume, chunk_size=args.chunk_size,
+            progress=not args.no_progress,
+        )  # fmt: skip
+    except KeyboardInterrupt:
+        chunks = os.path.join(args.out, "chunks")
+        n = len([f for f in os.listdir(chunks) if f.endswith(".parquet")])
+        print(f"\ninterrupted: {n} finished chunk(s) are in {chunks}; run the same command "
+              "with --resume to compute the rest", file=sys.stderr)  # fmt: skip
+        return 130
+    print(
+        f"{res.n_chunks} chunks of {res.chunk_size} designs, {res.computed_chunks} computed now "
+        f"in {res.compute_s:.1f} s ({res.designs_per_s:.2f} designs/s, {res.n_gaits} cases each)"
+    )
+    b = res.best
+    print(f"objective: rms of {', '.join(b['coordinates'])} [N·m] per trial × load")
+    print(f"feasible designs: {b['n_feasible']} of {b['n_designs']}")
+    for key, label in (("best_by_mean", "best by mean"), ("best_by_worst", "best by worst case")):
+        d = b[key]
+        if d is None:
+            print(f"{label}: none feasible")
+            continue
+        ps = ", ".join(f"{k} = {v:g}" for k, v in d["parameters"].items())
+        print(
+            f"{label}: {ps}; k = {d['k_N_per_mm']:.4g} N/mm, F0 = {d['F0_N']:.4g} N; "
+            f"rms mean {d['objective_mean_Nm']:.3f} N·m, worst {d['objective_worst_Nm']:.3f} N·m"
+        )
+    s = b["baseline"]
+    print(
+        f"the study's geometry: rms mean {s['objective_mean_Nm']:.3f} N·m, worst "
+        f"{s['objective_worst_Nm']:.3f} N·m (k = {s['k_N_per_mm']:.4g} N/mm, F0 = "
+        f"{s['F0_N']:.4g} N)" + ("" if s["feasible"] else f"; infeasible: {s['reason']}")
+    )
+    for name in ("sweep.parquet", "best.json", "pareto.png"):
+        print(f"wrote {os.path.join(args.out, name)}")
+    print(f"done in {time.perf_counter() - t0:.1f} s")
+    return 0
