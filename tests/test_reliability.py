@@ -160,13 +160,13 @@ def test_an_unexpected_exception_is_one_line_with_exit_70(
 # --- processes: pipe, Ctrl-C, concurrency ------------------------------------------------------
 
 
-def test_a_closed_pipe_completes_the_work_quietly(tmp_path: Path) -> None:
+def test_a_closed_pipe_completes_the_work_and_says_so(tmp_path: Path) -> None:
     out = tmp_path / "g"
     cmd = f"{sys.executable} -m exo_pin gait --out {out} | head -n 1"
     proc = subprocess.run(
         ["bash", "-o", "pipefail", "-c", cmd], capture_output=True, text=True, env=_env()
     )
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 2, proc.stderr  # pipefail: exo-pin's own status
     assert proc.stdout.startswith("gait: ") and proc.stdout.count("\n") == 1
     assert "Traceback" not in proc.stderr and "Exception ignored" not in proc.stderr
     assert "the output pipe closed early" in proc.stderr

@@ -37,6 +37,7 @@ class _PipeSafe:
     def __init__(self, inner: TextIO) -> None:
         self.inner = inner
         self.broken = False
+        self.reported = False
 
     def _drop(self) -> None:
         self.broken = True
@@ -114,6 +115,16 @@ def run_guarded(command: str, work: Callable[[], int]) -> int:
             code = work()
         if was_interrupted() and code != 0:
             raise KeyboardInterrupt
+        if out.broken and code == 0:
+            # the work is done and its files are complete, but the printout did not arrive
+            out.reported = True
+            _say(
+                command,
+                "error",
+                "the output pipe closed early: the printout was cut off (the work was completed "
+                "and its files written; read them, or do not cut the output with head)",
+            )
+            return USER_ERROR_EXIT
         return code
     except KeyboardInterrupt:
         _say(
@@ -159,7 +170,7 @@ def run_guarded(command: str, work: Callable[[], int]) -> int:
         return INTERNAL_ERROR_EXIT
     finally:
         sys.stdout = out.inner
-        if out.broken:
+        if out.broken and not out.reported:
             _say(
                 command,
                 "note",
