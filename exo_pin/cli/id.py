@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from ._args import number_arg
 from ._outputs import add_output_options
 
 if TYPE_CHECKING:
-    from ..human.id_setup import IDSetup
+    pass
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -53,25 +52,21 @@ def run(args: argparse.Namespace) -> int:
     import sys
     import time
 
-    from ..errors import ParameterError
     from ..human.id_report import NAMES, id_checks, summary, summary_table, write_outputs
     from ..human.id_tool import run_inverse_dynamics
     from ..human.osim import load_osim
     from ..selfcheck import checks_record
     from ._outputs import enforce_checks, output_folder
+    from ._wearer_args import check_setup_args, setup_from_args
 
     def progress(text: str) -> None:
         print(text, file=sys.stderr, flush=True)
 
     t_start = time.perf_counter()
-    if args.setup is not None and (args.model or args.motion or args.external_loads):
-        raise ParameterError("--setup names its own model, motion and loads: drop --model, "
-                             "--motion and --external-loads, or drop --setup")  # fmt: skip
-    if args.setup is None and not (args.model and args.motion):
-        raise ParameterError("give --setup FILE, or --model M.osim and --motion IK.mot")
+    check_setup_args(args, need_loads=False)
     with output_folder(args, args.out) as folder:
         folder.check_free(*NAMES)  # fail before the work, not after
-        setup = _setup(args, progress)
+        setup = setup_from_args(args, need_loads=False, progress=progress)
         progress(f"[2/4] reading the model {setup.model_file}")
         hm = load_osim(setup.model_file, setup.forces_to_exclude or ("Muscles",))
         cutoff = "no filter" if setup.lowpass_hz < 0 else f"low-pass {setup.lowpass_hz:g} Hz"
@@ -100,33 +95,3 @@ def run(args: argparse.Namespace) -> int:
         f"(inverse dynamics {t_id * 1e3:.0f} ms, {frames / t_id:.0f} frames/s)"
     )
     return 0
-
-
-def _setup(args: argparse.Namespace, progress: Callable[[str], None]) -> IDSetup:
-    """The run's ID setup: the setup file with the command line's changes, or the options."""
-    import dataclasses
-
-    from ..human.id_setup import read_setup, setup_from_options
-
-    if args.setup is None:
-        progress("[1/4] reading the options")
-        return setup_from_options(
-            args.model,
-            args.motion,
-            args.external_loads,
-            -1.0 if args.lowpass_hz is None else args.lowpass_hz,
-            args.start,
-            args.end,
-        )
-    progress(f"[1/4] reading the setup {args.setup}")
-    setup = read_setup(args.setup)
-    changes: dict[str, Any] = {}
-    if args.lowpass_hz is not None:
-        changes["lowpass_hz"] = args.lowpass_hz
-    if args.start is not None or args.end is not None:
-        t0, t1 = setup.time_range
-        changes["time_range"] = (
-            t0 if args.start is None else args.start,
-            t1 if args.end is None else args.end,
-        )
-    return dataclasses.replace(setup, **changes)

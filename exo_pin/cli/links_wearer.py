@@ -31,29 +31,19 @@ def _stride_period(trial: WearerTrial, side: str) -> float | None:
 
 def run(args: argparse.Namespace) -> int:
     from ..links.sections import load_section
-    from ..mechanism.params import DEFAULT_PARAMS_PATH, load_params
     from ..report.links_plots import plot_envelope
     from ..selfcheck import checks_record, loop_residual_check
     from ..wearer.device import build_wearer
-    from ..wearer.mount import load_mount
-    from ..wearer.study import SpringSetting, run_condition
+    from ..wearer.study import run_condition
     from ..wearer.trial import load_trial
     from ._outputs import enforce_checks, output_folder
+    from ._wearer_args import device_options
     from .links import NAMES
 
     t0 = time.perf_counter()
-    params_path = args.params or DEFAULT_PARAMS_PATH
-    params = load_params(params_path)
-    section = load_section(params_path)
-    mount = load_mount(args.mount)
-    if args.wearer_side:
-        mount = mount.only(args.wearer_side)
-    load = mount.load_kg if args.load_kg is None else mount.with_load(args.load_kg).load_kg
-    spring = SpringSetting(
-        params.k_N_per_mm if args.stiffness is None else args.stiffness,
-        params.F0_N if args.preload is None else args.preload,
-        args.compression_only,
-    )
+    opts = device_options(args, args.wearer_side)
+    params, mount, load, spring = opts.params, opts.mount, opts.load_kg, opts.spring
+    section = load_section(opts.params_path)
     print(f"[1/3] the wearer: {args.wearer} (the ID tool's steps)", flush=True)
     trial = load_trial(args.wearer)
     wm = build_wearer(trial.human, mount, params, load_kg=load)

@@ -82,21 +82,19 @@ def _run_wearer(args: argparse.Namespace, vary: tuple[str, ...], folder: Any) ->
     import time
 
     from ..design.fixed_geometry import DesignBounds
-    from ..mechanism.params import load_params
     from ..selfcheck import checks_record
-    from ..wearer.mount import load_mount
     from ..wearer.spring_choice import LITERATURE_K_N_PER_MM, optimise_for_wearer
     from ..wearer.spring_design import select_coordinates
     from ..wearer.study import ASSUMPTIONS
     from ..wearer.trial import load_trial
     from ._outputs import enforce_checks
+    from ._wearer_args import device_options
 
     t0 = time.perf_counter()
+    opts = device_options(args)  # the options first: refused before any file is read
+    mount, params, load = opts.mount, opts.params, opts.load_kg
     print(f"[1/3] reading the trial and running the ID tool's steps: {args.wearer}", flush=True)
     tr = load_trial(args.wearer)
-    mount = load_mount(args.mount) if args.mount else load_mount()
-    params = load_params(args.params) if args.params else load_params()
-    load = mount.load_kg if args.load_kg is None else mount.with_load(args.load_kg).load_kg
     bounds = DesignBounds.from_params(params)
     kb = pair(args.k_bounds, "--k-bounds", "N/mm")
     if kb:

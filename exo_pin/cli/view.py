@@ -166,17 +166,15 @@ def run_wearer(args: argparse.Namespace) -> int:
     """``exo-pin view --wearer SETUP.xml``: the wearer and the device over the trial's frames."""
     import numpy as np
 
-    from ..mechanism.params import DEFAULT_PARAMS_PATH, load_params
     from ..view.wearer_scene import wearer_scene
     from ..wearer.device import build_wearer
-    from ..wearer.mount import load_mount
     from ..wearer.study import SpringSetting, run_condition
     from ..wearer.trial import load_trial
+    from ._wearer_args import device_options
 
-    params = load_params(args.params or DEFAULT_PARAMS_PATH)
-    mount = load_mount(args.mount)
-    load = mount.load_kg if args.load_kg is None else mount.with_load(args.load_kg).load_kg
-    k = params.k_N_per_mm if args.stiffness is None else args.stiffness
+    opts = device_options(args)
+    params, mount, load = opts.params, opts.mount, opts.load_kg
+    k = opts.spring.k_N_per_mm
     trial = load_trial(args.wearer)
     wm = build_wearer(trial.human, mount, params, device=True, load_kg=load)
     cond = run_condition(

@@ -9,7 +9,6 @@ from ._args import number_arg
 from ._outputs import add_output_options
 
 if TYPE_CHECKING:
-    from ..human.id_setup import IDSetup
     from ..wearer.study import WearerStudy
 
 
@@ -71,38 +70,25 @@ def run(args: argparse.Namespace) -> int:
     import sys
     import time
 
-    from ..errors import ParameterError
-    from ..mechanism.params import DEFAULT_PARAMS_PATH, load_params
+    from ..mechanism.params import DEFAULT_PARAMS_PATH
     from ..selfcheck import checks_record
-    from ..wearer.mount import load_mount
     from ..wearer.report import NAMES, checks, summary, table, wearer_checks, write_outputs
-    from ..wearer.study import SpringSetting, run_wearer_study
+    from ..wearer.study import run_wearer_study
     from ..wearer.trial import load_trial
     from ._outputs import enforce_checks, output_folder
+    from ._wearer_args import check_setup_args, device_options, setup_from_args
 
     def progress(text: str) -> None:
         print(text, file=sys.stderr, flush=True)
 
     t_start = time.perf_counter()
     # the options first: a bad load or mount is refused before any file is read
-    params = load_params(args.params or DEFAULT_PARAMS_PATH)
-    mount = load_mount(args.mount)
-    if args.side:
-        mount = mount.only(args.side)
-    load = mount.load_kg if args.load_kg is None else mount.with_load(args.load_kg).load_kg
-    spring = SpringSetting(
-        params.k_N_per_mm if args.stiffness is None else args.stiffness,
-        params.F0_N if args.preload is None else args.preload,
-        args.compression_only,
-    )
-    if args.setup is not None and (args.model or args.motion or args.external_loads):
-        raise ParameterError("--setup names its own model, motion and loads: drop --model, "
-                             "--motion and --external-loads, or drop --setup")  # fmt: skip
-    if args.setup is None and not (args.model and args.motion and args.external_loads):
-        raise ParameterError("give --setup FILE, or --model, --motion and --external-loads")
+    opts = device_options(args, args.side)
+    params, mount, load, spring = opts.params, opts.mount, opts.load_kg, opts.spring
+    check_setup_args(args, need_loads=True)
     with output_folder(args, args.out) as folder:
         folder.check_free(*NAMES)  # fail before the work, not after
-        setup = _setup(args)
+        setup = setup_from_args(args, need_loads=True)
         progress(
             f"[1/3] the wearer: {setup.model_file.name}, {setup.coordinates_file.name} "
             "(the ID tool's steps)"
@@ -165,23 +151,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {p}")
     print(f"done in {time.perf_counter() - t_start:.2f} s")
     return 0
-
-
-def _setup(args: argparse.Namespace) -> IDSetup:
-    """The ID setup: the setup file (with --lowpass-hz), or the options."""
-    from ..human.id_setup import read_setup, setup_from_options
-
-    if args.setup is None:
-        return setup_from_options(
-            args.model, args.motion, args.external_loads,
-            -1.0 if args.lowpass_hz is None else args.lowpass_hz, None, None,
-        )  # fmt: skip
-    setup = read_setup(args.setup)
-    if args.lowpass_hz is not None:
-        import dataclasses
-
-        setup = dataclasses.replace(setup, lowpass_hz=args.lowpass_hz)
-    return setup
 
 
 def _legs(study: WearerStudy) -> dict[str, dict[str, Any]]:
