@@ -21,7 +21,34 @@ if TYPE_CHECKING:
     from ..wearer.mount import Mount
     from ..wearer.study import SpringSetting
 
-__all__ = ["DeviceOptions", "check_setup_args", "device_options", "setup_from_args"]
+__all__ = [
+    "DeviceOptions",
+    "add_setup_args",
+    "check_setup_args",
+    "device_options",
+    "setup_from_args",
+]
+
+
+def add_setup_args(p: argparse.ArgumentParser) -> None:
+    """``--setup`` or ``--model --motion --external-loads``, and ``--lowpass-hz``."""
+    from ._args import number_arg
+
+    p.add_argument("--setup", default=None, metavar="FILE", help="OpenSim ID setup .xml")
+    p.add_argument("--model", default=None, metavar="M.osim", help="OpenSim 4 model")
+    p.add_argument("--motion", default=None, metavar="IK.mot", help="coordinates (.mot/.sto)")
+    p.add_argument(
+        "--external-loads",
+        default=None,
+        metavar="FILE",
+        help="ExternalLoads .xml, or a bare GRF .mot (plates on calcn_r, calcn_l)",
+    )
+    p.add_argument(
+        "--lowpass-hz",
+        type=number_arg("Hz"),
+        default=None,
+        help="coordinate low-pass cutoff [Hz]; negative: no filter (default: the setup's, or -1)",
+    )
 
 
 def check_setup_args(args: argparse.Namespace, *, need_loads: bool) -> None:

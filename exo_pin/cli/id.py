@@ -13,6 +13,8 @@ if TYPE_CHECKING:
 
 
 def add(sub: argparse._SubParsersAction) -> None:
+    from ._wearer_args import add_setup_args
+
     p = sub.add_parser(
         "id",
         help="human inverse dynamics, equal to OpenSim's InverseDynamicsTool",
@@ -21,21 +23,7 @@ def add(sub: argparse._SubParsersAction) -> None:
         "format and column names), DIR/summary.json and DIR/id_moments.png. Files exo-pin did "
         "not write are kept unless --force.",
     )
-    p.add_argument("--setup", default=None, metavar="FILE", help="OpenSim ID setup .xml")
-    p.add_argument("--model", default=None, metavar="M.osim", help="OpenSim 4 model")
-    p.add_argument("--motion", default=None, metavar="IK.mot", help="coordinates (.mot/.sto)")
-    p.add_argument(
-        "--external-loads",
-        default=None,
-        metavar="FILE",
-        help="ExternalLoads .xml, or a bare GRF .mot (plates on calcn_r, calcn_l)",
-    )
-    p.add_argument(
-        "--lowpass-hz",
-        type=number_arg("Hz"),
-        default=None,
-        help="coordinate low-pass cutoff [Hz]; negative: no filter (default: the setup's, or -1)",
-    )
+    add_setup_args(p)
     p.add_argument("--start", type=number_arg("s"), default=None, help="first time [s]")
     p.add_argument("--end", type=number_arg("s"), default=None, help="last time [s]")
     p.add_argument(

@@ -13,6 +13,8 @@ if TYPE_CHECKING:
 
 
 def add(sub: argparse._SubParsersAction) -> None:
+    from ._wearer_args import add_setup_args
+
     p = sub.add_parser(
         "wearer",
         help="the wearer's moments with the device on both legs and a carried load",
@@ -21,15 +23,7 @@ def add(sub: argparse._SubParsersAction) -> None:
         "without spring, (c) the device with the spring, and the same carrying the load. Writes "
         "DIR/wearer.sto, DIR/summary.json and three PNGs.",
     )
-    p.add_argument("--setup", default=None, metavar="FILE", help="OpenSim ID setup .xml")
-    p.add_argument("--model", default=None, metavar="M.osim", help="OpenSim 4 model")
-    p.add_argument("--motion", default=None, metavar="IK.mot", help="coordinates (.mot/.sto)")
-    p.add_argument(
-        "--external-loads", default=None, metavar="FILE", help="ExternalLoads .xml or GRF .mot"
-    )
-    p.add_argument(
-        "--lowpass-hz", type=number_arg("Hz"), default=None, help="coordinate cutoff [Hz]"
-    )
+    add_setup_args(p)
     p.add_argument("--mount", default=None, metavar="FILE", help="mount TOML (default: shipped)")
     p.add_argument(
         "--load-kg",
