@@ -47,7 +47,7 @@ def setting(trial):
     params = load_params().replace(a5_mm=A5_MM)
     wm = build_wearer(trial.human, load_mount(), params, device=True, load_kg=20.0)
     mo = follow(wm, trial.time_s, trial.q, trial.v, trial.a, source="walk")
-    aug = augment(wm, trial.loads, added_wrench(wm, mo), trial.time_s)
+    aug = augment(wm, trial.loads, added_wrench(wm, mo))
     cols = select_coordinates(tuple(c.name for c in trial.human.coordinates), None)
     return wm, mo, aug, cols, params
 

@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 from ..errors import ExportError
 from ..mechanism.model import Mechanism
 from .tree import (
+    add_inertial,
     assembled_reference,
     children,
     floored_bodies,
@@ -177,17 +178,7 @@ def mechanism_to_mjcf(
         kind, axis = kinds[i]
         body = ET.SubElement(elements[model.parents[i]], "body", name=body_names[i])
         set_pose(body, model.jointPlacements[i])
-        inertia = model.inertias[i]
-        full = inertia.inertia
-        ET.SubElement(
-            body,
-            "inertial",
-            pos=vec(inertia.lever),
-            mass=num(inertia.mass),
-            fullinertia=vec(
-                [full[0, 0], full[1, 1], full[2, 2], full[0, 1], full[0, 2], full[1, 2]]
-            ),
-        )
+        add_inertial(body, model.inertias[i])
         iv = model.joints[i].idx_v
         lo, hi = model.lowerPositionLimit[iv], model.upperPositionLimit[iv]
         joint = ET.SubElement(

@@ -43,6 +43,18 @@ def set_pose(element: ET.Element, placement: pin.SE3) -> None:
         element.set("quat", vec(quat_wxyz(placement.rotation)))
 
 
+def add_inertial(body: ET.Element, inertia: pin.Inertia) -> ET.Element:
+    """``<inertial>`` of ``inertia`` (mass, centre of mass, full inertia about it) in ``body``."""
+    full = inertia.inertia
+    return ET.SubElement(
+        body,
+        "inertial",
+        pos=vec(inertia.lever),
+        mass=num(inertia.mass),
+        fullinertia=vec([full[0, 0], full[1, 1], full[2, 2], full[0, 1], full[0, 2], full[1, 2]]),
+    )
+
+
 def joint_kind_axis(model: pin.Model, i: int) -> tuple[str, NDArray[np.float64]]:
     joint = model.joints[i]
     kind = joint.shortname()

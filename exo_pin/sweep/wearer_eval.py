@@ -204,7 +204,7 @@ def evaluate_wearer_design(
             mo = follow(wm, tr.time_s, tr.q, tr.v, tr.a, source=where, stroke_check=False)
         except ExoPinError as exc:
             return _failed(design, values, setting, trials, f"cannot close: {exc}")
-        aug = augment(wm, tr.loads, added_wrench(wm, mo), tr.time_s)
+        aug = augment(wm, tr.loads, added_wrench(wm, mo))
         cols = select_coordinates(tuple(c.name for c in tr.human.coordinates), setting.coordinates)
         p = design_problem(
             wm, mo, aug.loads, tr.v, cols, bounds, compression_only=setting.compression_only

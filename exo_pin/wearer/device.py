@@ -176,11 +176,9 @@ def build_wearer(
         added.inertias[j] = pin.Inertia.Zero()
 
     data = model.createData()
-    q0 = np.zeros(model.nq)  # replaced below
     zero = np.zeros(len(hm.coordinates))
-    q_ref, _, _, _ = hm.pin_state_into(model, zero, zero, zero)
-    q0[:] = q_ref
-    pin.framesForwardKinematics(model, data, q0)
+    q_ref, _, _, _ = hm.pin_state_into(model, zero, zero, zero)  # the reference pose
+    pin.framesForwardKinematics(model, data, q_ref)
 
     def world(body: str, p_local: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         oMf = data.oMf[body_frame[body]]

@@ -22,7 +22,7 @@ from ..human.osim import PointLoad
 from .device import WearerModel
 from .motion import WearerMotion
 
-__all__ = ["AugmentedLoads", "added_wrench", "augment"]
+__all__ = ["AugmentedLoads", "added_wrench", "augment", "plate_reaction"]
 
 CONTACT_N = 20.0
 """A foot carries a share of the added wrench when its measured vertical force exceeds this [N]."""
@@ -69,15 +69,38 @@ def _vertical_axis(gravity: NDArray[np.float64]) -> int:
     return int(np.argmax(np.abs(gravity)))
 
 
+def plate_reaction(
+    force: NDArray[np.float64], moment: NDArray[np.float64], point: NDArray[np.float64], up: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The centre of pressure and free moment carrying ``force`` and ``moment`` (about the ground
+    origin) on the plate plane through ``point`` (normal to axis ``up``).
+
+    Solves ``moment = p × force + t·e_up`` for the two in-plane coordinates of ``p`` and the
+    free moment ``t`` (a 3×3 linear system, regular when the vertical force is not zero). With no
+    vertical force the point stays and the free moment takes the whole remainder.
+    """
+    p = np.array(point, dtype=float)
+    if abs(force[up]) <= 1e-9:
+        return p, np.asarray(moment - np.cross(p, force), dtype=float)
+    a, b = [k for k in range(3) if k != up]
+    e = np.eye(3)
+    A = np.column_stack([np.cross(e[a], force), np.cross(e[b], force), e[up]])
+    sol = np.linalg.solve(A, moment - np.cross(p[up] * e[up], force))
+    p[a], p[b] = sol[0], sol[1]
+    return p, sol[2] * e[up]
+
+
 def augment(
     wm: WearerModel,
     loads: Sequence[Sequence[PointLoad]],
     wrench: NDArray[np.float64],
-    time_s: NDArray[np.float64] | None = None,
 ) -> AugmentedLoads:
     """Share ``wrench`` between the feet in contact and rebuild each foot's reaction.
 
     The foot loads are those applied to the mount's foot bodies; other loads pass unchanged.
+
+    Raises:
+        WearerError: no foot is in contact at any frame, so the added bodies cannot be carried.
     """
     hm = wm.human
     up = _vertical_axis(np.asarray(hm.gravity))
@@ -112,31 +135,12 @@ def augment(
             m = np.cross(p, f) + np.asarray(ld.torque, float)
             f2 = f + s * W_f
             m2 = m + s * W_m
-            # the new centre of pressure on the plate's plane (height p[up]), free moment about up
-            p2 = p.copy()
-            if abs(f2[up]) > 1e-9:
-                a, b = [k for k in range(3) if k != up]
-                # m2 = p2 × f2 + t2, with t2 along `up` only: solve for p2[a], p2[b]
-                # (m2)_a = p2_b f2_up - p2_up f2_b   (cyclic order a, b, up or b, a, up)
-                e = np.zeros(3)
-                e[up] = 1.0
-                # general solution: p2 = p_up·e + (e × m2' )/f_up style, done numerically:
-                A = np.zeros((3, 3))
-                for col, k in enumerate((a, b, up)):
-                    unit = np.zeros(3)
-                    unit[k] = 1.0
-                    A[:, col] = np.cross(unit, f2) if k != up else unit
-                rhs = m2 - np.cross(p[up] * e, f2)
-                sol = np.linalg.solve(A, rhs)
-                p2[a], p2[b] = sol[0], sol[1]
-                t2 = sol[2] * e
-            else:
-                t2 = m2 - np.cross(p2, f2)
+            p2, t2 = plate_reaction(f2, m2, p, up)
             shares[ld.body][i] += s
             shift[ld.body][i] = float(np.linalg.norm(p2 - p))
             out.append(replace(ld, force=f2, point=p2, torque=t2))
         new.append(out)
-    if uncarried and time_s is not None and len(uncarried) == T:
+    if T and len(uncarried) == T:
         raise WearerError(
             "no foot is in contact with the ground at any frame: the device's weight cannot be "
             "carried",

@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 
 from ..errors import ExportError
 from ..export.mjcf import DEFAULT_INERTIA_FLOOR_KGM2, DEFAULT_TIMESTEP_S
+from ..export.tree import add_inertial
 from ..export.tree import joint_kind_axis as _joint_kind_axis
 from ..export.tree import num as _num
 from ..export.tree import principal_moments as _principal_moments
@@ -200,16 +201,7 @@ def wearer_to_mjcf(
                     f"body {_body_name(model, i)!r} (joint {model.names[i]!r}) has no mass: "
                     "MuJoCo refuses a massless moving body; give the device's parts a mass"
                 )
-            full = inertia.inertia
-            ET.SubElement(
-                body,
-                "inertial",
-                pos=_vec(inertia.lever),
-                mass=_num(inertia.mass),
-                fullinertia=_vec(
-                    [full[0, 0], full[1, 1], full[2, 2], full[0, 1], full[0, 2], full[1, 2]]
-                ),
-            )
+            add_inertial(body, inertia)
         iv = model.joints[i].idx_v
         joint = ET.SubElement(
             body,

@@ -172,7 +172,7 @@ def optimise_for_wearer(
         if a5 not in cache:
             wm = build_wearer(human, mount, params.replace(a5_mm=a5), device=True, load_kg=load_kg)
             mo = follow(wm, time_s, q, v, a, source=source, stroke_check=check)
-            aug = augment(wm, loads, added_wrench(wm, mo), time_s)
+            aug = augment(wm, loads, added_wrench(wm, mo))
             p = design_problem(wm, mo, aug.loads, v, columns, b, compression_only=compression_only)
             k, f0 = exact_optimum(p, objective)
             cache[a5] = (p, k, f0, p.value(objective, k, f0))

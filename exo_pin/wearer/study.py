@@ -113,7 +113,7 @@ def run_condition(
     if motion is None:
         motion = follow(wm, time_s, q, v, a, source=source, stroke_check=stroke_check)
     if augmented is None:
-        augmented = augment(wm, loads, added_wrench(wm, motion), time_s)
+        augmented = augment(wm, loads, added_wrench(wm, motion))
     moments = wearer_moments(wm, motion, augmented.loads, spring)
     return Condition(name, wm, motion, augmented, moments)
 
