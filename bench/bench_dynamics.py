@@ -4,12 +4,14 @@
   batched 8×8 solves) and the CasADi mirror of the same model (mapped, and compiled to C);
 - the whole torque route (closure + dependent motion + inverse dynamics, twice): batched, against
   a Python loop of ``pin.rnea`` timed in the same run, and the per-sample reference route;
-- ``exo-pin torques`` end to end in a subprocess (imports, gait fit, torques, files, plots);
+- ``exo-pin torques`` end to end in a subprocess (imports, gait fit, torques, files, plots),
+  with its figure worker and without;
 - the spring design: the (k, F0) optimum once the model is built, and with a5 free.
 """
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import tempfile
@@ -26,6 +28,7 @@ from exo_pin.dynamics.inverse import close_trajectory, inverse_dynamics, passive
 from exo_pin.dynamics.leg_torques import leg_torques
 from exo_pin.dynamics.spring import SpringLaw
 from exo_pin.mechanism.leg import Leg, load_leg
+from exo_pin.report.figure_worker import ENV_SWITCH
 from exo_pin.study.torques import GaitInput, load_gait_input, run_torque_study, sample_cycle
 from exo_pin.symbolic.mirror import (
     CompilationFallbackWarning,
@@ -69,6 +72,40 @@ def route_against_rnea_loop(leg: Leg, gait: GaitInput, spring: SpringLaw) -> lis
     ]
 
 
+def _one_torques_run(out: str, worker: bool) -> tuple[float, float]:
+    """(seconds until the CSV and JSON are written, seconds until the command ends)."""
+    env = {**os.environ, ENV_SWITCH: "1" if worker else "0"}
+    exe = Path(sys.executable).with_name("exo-pin")
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(
+        [str(exe), "torques", "--out", out], stdout=subprocess.PIPE, text=True, env=env
+    )
+    assert proc.stdout is not None
+    numbers = float("nan")
+    for line in proc.stdout:
+        if line.startswith("[4/4]"):
+            numbers = time.perf_counter() - t0
+    if proc.wait() != 0:
+        raise RuntimeError("exo-pin torques failed")
+    return numbers, time.perf_counter() - t0
+
+
+def torques_end_to_end() -> list[Row]:
+    """``exo-pin torques`` as ``make torques`` runs it (warm .venv), with and without the figure
+    worker, in alternation: the median wall time, and when the numbers were on disk."""
+    runs: dict[bool, list[tuple[float, float]]] = {True: [], False: []}
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(7):
+            for worker in (True, False):
+                runs[worker].append(_one_torques_run(tmp, worker))
+    with_worker, alone = np.median(runs[True], axis=0), np.median(runs[False], axis=0)
+    return [
+        ("exo-pin torques end to end (warm .venv, figure worker)", float(with_worker[1]), "s"),
+        ("exo-pin torques end to end, figures all in one process", float(alone[1]), "s"),
+        ("  of which until the CSV and JSON are written", float(with_worker[0]), "s"),
+    ]
+
+
 def run() -> list[Row]:
     leg = load_leg()
     gait = load_gait_input(None)
@@ -98,14 +135,7 @@ def run() -> list[Row]:
 
     rows += route_against_rnea_loop(leg, gait, spring)
 
-    with tempfile.TemporaryDirectory() as tmp:
-        exe = Path(sys.executable).with_name("exo-pin")
-        times = []
-        for _ in range(3):
-            t0 = time.perf_counter()
-            subprocess.run([str(exe), "torques", "--out", tmp], check=True, capture_output=True)
-            times.append(time.perf_counter() - t0)
-    rows.append(("exo-pin torques end to end (warm .venv)", float(np.median(times)), "s"))
+    rows += torques_end_to_end()
 
     study = run_torque_study(gait, spring, mech=leg)
     problem = design_problem(leg, study.result, gait.fit.period_s)

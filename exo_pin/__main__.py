@@ -6,9 +6,9 @@ import sys
 
 def _entry() -> int:
     try:
-        from .cli import main
+        from .cli import console_main
 
-        code = main()
+        code = console_main()
     except KeyboardInterrupt:
         print("exo-pin: interrupted: stopped on request (Ctrl-C)", file=sys.stderr)
         code = 130

@@ -15,7 +15,7 @@ from ..errors import ExoPinError
 from . import export, gait, links, optimise, sweep, torques, urdf, view, wearer, workspace
 from . import id as id_
 
-__all__ = ["build_parser", "main"]
+__all__ = ["build_parser", "console_main", "main"]
 
 _COMMANDS = (urdf, workspace, gait, torques, links, optimise, sweep, export, view, id_, wearer)
 
@@ -62,6 +62,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("exo-pin: interrupted: stopped on request (Ctrl-C)", file=sys.stderr)
         return 130
     return run_guarded(args.command, lambda: _run(args))
+
+
+def console_main() -> int:
+    """The ``exo-pin`` console script (and ``python -m exo_pin``): :func:`main`, then exit fast.
+
+    The command is over and its files are closed, so every object left is exempted from the
+    interpreter's final cyclic garbage collections (``gc.freeze``): matplotlib's and
+    Pinocchio's object graphs cost about 0.1 s there. Reference counting still frees them and
+    ``atexit`` handlers still run. Not done by :func:`main`, which tests call in-process.
+    """
+    import gc
+
+    code = main()
+    gc.freeze()
+    return code
 
 
 def _run(args: argparse.Namespace) -> int:

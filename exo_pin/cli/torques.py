@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from ._args import number_arg
 from ._gait_args import add_gait_file, gait_input, print_gait
 from ._outputs import add_output_options
+
+if TYPE_CHECKING:
+    from ..report.figure_worker import FigureWorker
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -42,6 +46,14 @@ NAMES = ("torques.csv", "summary.json", "torques.png", "spring.png", "angle_rela
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..report.figure_worker import FigureWorker
+
+    # started first, so that the worker imports matplotlib while this process computes
+    with FigureWorker() as figures:
+        return _run(args, figures)
+
+
+def _run(args: argparse.Namespace, figures: FigureWorker) -> int:
     import io
     import json
     import time
@@ -54,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
     from ..mechanism.kinematics import closed_form
     from ..mechanism.leg import load_leg
     from ..report import plots
+    from ..report.figure_worker import FigureJob
     from ..report.torques_table import CSV_COLUMNS, csv_table, format_summary
     from ..selfcheck import (
         checks_record,
@@ -132,21 +145,21 @@ def run(args: argparse.Namespace) -> int:
         json_path = folder.write_text("summary.json", json.dumps(summary, indent=2) + "\n")
         print("[4/4] drawing the figures", flush=True)
         pose = closed_form(r.trajectory.q_act, params, check=False)
-        pngs = [
-            folder.write_with("torques.png", lambda tmp: plots.plot_torques(r, tmp)),
-            folder.write_with("spring.png", lambda tmp: plots.plot_spring(r, tmp)),
-            folder.write_with(
+        jobs = [
+            FigureJob("torques.png", plots.plot_torques, (r,)),
+            FigureJob("spring.png", plots.plot_spring, (r,)),
+            FigureJob(
                 "angle_relations.png",
-                lambda tmp: plots.plot_angle_relations(
-                    pose, tmp, title="α, β, β1 along the gait cycle"
-                ),
+                plots.plot_angle_relations,
+                (pose,),
+                {"title": "α, β, β1 along the gait cycle"},
             ),
         ]
         trial, cycle = gait.trial, gait.cycle
         if trial is not None and cycle is not None:  # not for a fit read from its record
-            pngs.append(
-                folder.write_with("gait_fit.png", lambda tmp: plot_fit(trial, cycle, gait.fit, tmp))
-            )
+            jobs.append(FigureJob("gait_fit.png", plot_fit, (trial, cycle, gait.fit)))
+        # the worker draws the figures that need no Pinocchio to unpickle: α-β and the fit
+        pngs = figures.write(folder, jobs, remote=len(jobs) - 2)
     for path in (csv_path, json_path, *pngs):
         print(f"wrote {path}")
     print(f"done in {time.perf_counter() - t0:.1f} s")

@@ -7,14 +7,19 @@ global backend switch), so importing this module costs nothing.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..figures import Margins, grid_figure
 from .cycle import GaitCycle
 from .fourier import GaitFit, cycle_samples
 from .trial import JOINT_LABELS, GaitTrial
 
-__all__ = ["plot_fit"]
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = ["fit_figure", "plot_fit"]
 
 
 def plot_fit(
@@ -26,7 +31,16 @@ def plot_fit(
     title: str | None = None,
     dpi: int = 120,
 ) -> Path:
-    """Draw the four joints' samples and fits over one cycle and write a PNG.
+    """Write :func:`fit_figure` to ``path`` (PNG; its folder must exist) at ``dpi``."""
+    path = Path(path)
+    fit_figure(trial, cycle, fit, title=title).savefig(path, dpi=dpi)
+    return path
+
+
+def fit_figure(
+    trial: GaitTrial, cycle: GaitCycle, fit: GaitFit, *, title: str | None = None
+) -> Figure:
+    """The four joints' samples and fits over one cycle.
 
     Each panel shows the cycle's samples [deg], their ±1 SD band when the source has one
     (normative curves), the fitted eq. 21 [deg], and the order and RMSE in its title.
@@ -35,17 +49,8 @@ def plot_fit(
         trial: the measured gait.
         cycle: the cycle fitted.
         fit: the fit.
-        path: the PNG to write (its folder must exist).
         title: the figure's title (default: the file name and side).
-        dpi: resolution [dots per inch].
-
-    Returns:
-        The path written.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    path = Path(path)
     t, y = cycle_samples(trial, cycle)
     t_dense = np.linspace(0.0, cycle.period_s, 400)
     theta, _, _ = fit.evaluate(t_dense)
@@ -55,9 +60,7 @@ def plot_fit(
         inside = (trial.time_s >= cycle.start_s - tol) & (trial.time_s <= cycle.end_s + tol)
         sd = trial.angles_sd_rad[inside]
 
-    fig = Figure(figsize=(8.0, 9.0), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(4, 1, sharex=True)
+    fig, axes = grid_figure((8.0, 9.0), 4, 1, sharex=True, margins=Margins(hspace=0.3))
     for j, ax in enumerate(axes):
         data_deg = np.degrees(y[:, j])
         if sd is not None:
@@ -79,5 +82,4 @@ def plot_fit(
         f"T = {cycle.period_s:.3f} s)"
     )
     fig.suptitle(title or f"{Path(trial.source).name}, side {trial.side}: eq. 21 fit")
-    fig.savefig(path, dpi=dpi)
-    return path
+    return fig

@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from ..figures import Margins, agg_figure, grid_figure
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
@@ -38,13 +40,8 @@ __all__ = [
 
 
 def _figure(figsize: tuple[float, float]) -> Figure:
-    """A figure on its own Agg canvas: no pyplot, no global backend switch."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=figsize, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
+    """A figure on its own Agg canvas laid out by constrained layout (colour bars, legends)."""
+    return agg_figure(figsize, layout="constrained")
 
 
 def _save(fig: Figure, path: str | Path) -> Path:
@@ -56,8 +53,7 @@ def _save(fig: Figure, path: str | Path) -> Path:
 def angle_relations_figure(pose: LegPose, title: str = "") -> Figure:
     """``α``, ``β``, ``β1`` against the knee angle ``θ3`` (the study's Figs. 5–7)."""
     knee = np.degrees(pose.theta_rad[..., 2]).reshape(-1)
-    fig = _figure((12, 3.6))
-    axes = fig.subplots(1, 3)
+    fig, axes = grid_figure((12, 3.6), 1, 3, margins=Margins(top=0.55 if title else 0.35))
     for ax, values, name, fig_no in zip(
         axes,
         (pose.alpha_rad, pose.beta_rad, pose.beta1_rad),
@@ -109,8 +105,7 @@ def workspace_figure(result: WorkspaceResult) -> Figure:
 def torques_figure(result: TorqueResult, title: str = "") -> Figure:
     """Human-joint torques over the cycle with and without the spring (the study's Fig. 12)."""
     t = result.trajectory.time_s
-    fig = _figure((8, 9))
-    axes = fig.subplots(4, 1, sharex=True)
+    fig, axes = grid_figure((8, 9), 4, 1, sharex=True, margins=Margins(hspace=0.2))
     for i, (ax, name) in enumerate(
         zip(axes, ("waist τ1", "hip τ2", "knee τ3", "ankle τ4"), strict=True)
     ):
@@ -132,8 +127,7 @@ def torques_figure(result: TorqueResult, title: str = "") -> Figure:
 def spring_figure(result: TorqueResult, title: str = "") -> Figure:
     """Spring force and compression over the cycle (the study's Fig. 13)."""
     t = result.trajectory.time_s
-    fig = _figure((8, 5.5))
-    (a1, a2) = fig.subplots(2, 1, sharex=True)
+    fig, (a1, a2) = grid_figure((8, 5.5), 2, 1, sharex=True, margins=Margins(hspace=0.2))
     a1.plot(t, result.spring_force_N, color="C3")
     if result.spring_slack.any():
         a1.plot(
