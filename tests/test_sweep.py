@@ -255,6 +255,20 @@ def test_cli_refuses_inconsistent_options(capsys):
     assert "--lhs N needs --ranges NAME=LO:HI" in capsys.readouterr().err
 
 
+def test_ctrl_c_before_any_chunk_says_none_are_on_disk(tmp_path, capsys):
+    """Both sweeps (swing leg, wearer) report an interruption the same way, chunks or none."""
+    from exo_pin.cli.sweep import interrupted
+
+    assert interrupted(str(tmp_path / "not-yet")) == 130
+    err = capsys.readouterr().err
+    assert "interrupted: 0 finished chunk(s) are in" in err and "--resume" in err
+    (tmp_path / "chunks").mkdir()
+    for name in ("c0.parquet", "c1.parquet", "c1.parquet.tmp"):
+        (tmp_path / "chunks" / name).write_bytes(b"")
+    assert interrupted(str(tmp_path)) == 130
+    assert "interrupted: 2 finished chunk(s)" in capsys.readouterr().err
+
+
 def test_file_bytes_do_not_depend_on_the_chunk_size(tmp_path, base, gaits, monkeypatch):
     import exo_pin.sweep.outputs as outputs
 

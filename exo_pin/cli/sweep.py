@@ -56,9 +56,58 @@ def add(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
+def where(args: argparse.Namespace) -> tuple[int, str]:
+    """The local worker count, and where the sweep runs, in words."""
+    import os
+
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    text = (
+        "in this process" if args.serial
+        else f"on {args.scheduler}" if args.scheduler
+        else f"on a local Dask cluster of {workers} worker(s)"
+    )  # fmt: skip
+    return workers, text
+
+
+def interrupted(out: str) -> int:
+    """After Ctrl-C: say how many chunks are on disk and how to go on; the exit code."""
     import os
     import sys
+
+    chunks = os.path.join(out, "chunks")
+    n = (
+        len([f for f in os.listdir(chunks) if f.endswith(".parquet")])
+        if os.path.isdir(chunks)
+        else 0
+    )
+    print(f"\ninterrupted: {n} finished chunk(s) are in {chunks}; run the same command "
+          "with --resume to compute the rest", file=sys.stderr)  # fmt: skip
+    return 130
+
+
+def print_best(best: dict) -> None:
+    """The feasible count, the best designs by mean and by worst case, the study's geometry."""
+    b = best
+    print(f"feasible designs: {b['n_feasible']} of {b['n_designs']}")
+    for key, label in (("best_by_mean", "best by mean"), ("best_by_worst", "best by worst case")):
+        d = b[key]
+        if d is None:
+            print(f"{label}: none feasible")
+            continue
+        params = ", ".join(f"{k} = {v:g}" for k, v in d["parameters"].items())
+        print(
+            f"{label}: {params}; k = {d['k_N_per_mm']:.4g} N/mm, F0 = {d['F0_N']:.4g} N; "
+            f"rms mean {d['objective_mean_Nm']:.3f} N·m, worst {d['objective_worst_Nm']:.3f} N·m"
+        )
+    s = b["baseline"]
+    print(
+        f"the study's geometry: rms mean {s['objective_mean_Nm']:.3f} N·m, worst "
+        f"{s['objective_worst_Nm']:.3f} N·m (k = {s['k_N_per_mm']:.4g} N/mm, F0 = "
+        f"{s['F0_N']:.4g} N)" + ("" if s["feasible"] else f"; infeasible: {s['reason']}")
+    )
+
+
+def run(args: argparse.Namespace) -> int:
     import time
 
     from ..errors import ExoPinError
@@ -88,13 +137,8 @@ def run(args: argparse.Namespace) -> int:
         return run_wearer(args, space)
     base = load_params(args.params or DEFAULT_PARAMS_PATH)
     gaits = load_sweep_gaits(list(args.gaits or ["default-variants"]), args.samples, side=args.side)
-    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
-    where = (
-        "in this process" if args.serial
-        else f"on {args.scheduler}" if args.scheduler
-        else f"on a local Dask cluster of {workers} worker(s)"
-    )  # fmt: skip
-    print(f"sweep: {len(space)} designs ({space.spec}) × {len(gaits)} gaits, {where}", flush=True)
+    workers, place = where(args)
+    print(f"sweep: {len(space)} designs ({space.spec}) × {len(gaits)} gaits, {place}", flush=True)
     t0 = time.perf_counter()
     try:
         with output_folder(args, args.out) as folder:
@@ -104,37 +148,12 @@ def run(args: argparse.Namespace) -> int:
                 progress=not args.no_progress, folder=folder,
             )  # fmt: skip
     except KeyboardInterrupt:
-        chunks = os.path.join(args.out, "chunks")
-        n = (
-            len([f for f in os.listdir(chunks) if f.endswith(".parquet")])
-            if os.path.isdir(chunks)
-            else 0
-        )
-        print(f"\ninterrupted: {n} finished chunk(s) are in {chunks}; run the same command "
-              "with --resume to compute the rest", file=sys.stderr)  # fmt: skip
-        return 130
+        return interrupted(args.out)
     print(
         f"{res.n_chunks} chunks of {res.chunk_size} designs, {res.computed_chunks} computed now "
         f"in {res.compute_s:.1f} s ({res.designs_per_s:.1f} designs/s)"
     )
-    b = res.best
-    print(f"feasible designs: {b['n_feasible']} of {b['n_designs']}")
-    for key, label in (("best_by_mean", "best by mean"), ("best_by_worst", "best by worst case")):
-        d = b[key]
-        if d is None:
-            print(f"{label}: none feasible")
-            continue
-        params = ", ".join(f"{k} = {v:g}" for k, v in d["parameters"].items())
-        print(
-            f"{label}: {params}; k = {d['k_N_per_mm']:.4g} N/mm, F0 = {d['F0_N']:.4g} N; "
-            f"rms mean {d['objective_mean_Nm']:.3f} N·m, worst {d['objective_worst_Nm']:.3f} N·m"
-        )
-    s = b["baseline"]
-    print(
-        f"the study's geometry: rms mean {s['objective_mean_Nm']:.3f} N·m, worst "
-        f"{s['objective_worst_Nm']:.3f} N·m (k = {s['k_N_per_mm']:.4g} N/mm, F0 = "
-        f"{s['F0_N']:.4g} N)" + ("" if s["feasible"] else f"; infeasible: {s['reason']}")
-    )
+    print_best(res.best)
     for written in folder.written:
         print(f"wrote {written.path}")
     print(f"done in {time.perf_counter() - t0:.1f} s")

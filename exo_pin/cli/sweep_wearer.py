@@ -8,6 +8,8 @@ import os
 import time
 from typing import Any
 
+from .sweep import interrupted, print_best, where
+
 
 def _loads(text: str | None, mount: Any) -> tuple[float, ...]:
     """``--load-kg 0,20`` → the loads [kg], each checked by the mount's load limits."""
@@ -37,7 +39,6 @@ def _loads(text: str | None, mount: Any) -> tuple[float, ...]:
 def run_wearer(args: argparse.Namespace, space: Any) -> int:
     """Read the trials, run :func:`exo_pin.sweep.wearer_eval.run_wearer_sweep`, report."""
     import dataclasses
-    import sys
 
     from ..errors import WearerError
     from ..mechanism.params import DEFAULT_PARAMS_PATH, load_params
@@ -58,15 +59,10 @@ def run_wearer(args: argparse.Namespace, space: Any) -> int:
         if names.count(t.name) > 1:
             trials[i] = dataclasses.replace(t, name=f"{t.name}#{names[: i + 1].count(t.name)}")
     setting = WearerSetting(params, mount, loads)
-    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
-    where = (
-        "in this process" if args.serial
-        else f"on {args.scheduler}" if args.scheduler
-        else f"on a local Dask cluster of {workers} worker(s)"
-    )  # fmt: skip
+    workers, place = where(args)
     print(
         f"sweep on the wearer: {len(space)} designs ({space.spec}) × {len(trials)} trial(s) × "
-        f"loads {', '.join(f'{m:g}' for m in loads)} kg, {where}",
+        f"loads {', '.join(f'{m:g}' for m in loads)} kg, {place}",
         flush=True,
     )
     t0 = time.perf_counter()
@@ -78,34 +74,13 @@ def run_wearer(args: argparse.Namespace, space: Any) -> int:
                 progress=not args.no_progress, folder=folder,
             )  # fmt: skip
     except KeyboardInterrupt:
-        chunks = os.path.join(args.out, "chunks")
-        n = len([f for f in os.listdir(chunks) if f.endswith(".parquet")])
-        print(f"\ninterrupted: {n} finished chunk(s) are in {chunks}; run the same command "
-              "with --resume to compute the rest", file=sys.stderr)  # fmt: skip
-        return 130
+        return interrupted(args.out)
     print(
         f"{res.n_chunks} chunks of {res.chunk_size} designs, {res.computed_chunks} computed now "
         f"in {res.compute_s:.1f} s ({res.designs_per_s:.2f} designs/s, {res.n_gaits} cases each)"
     )
-    b = res.best
-    print(f"objective: rms of {', '.join(b['coordinates'])} [N·m] per trial × load")
-    print(f"feasible designs: {b['n_feasible']} of {b['n_designs']}")
-    for key, label in (("best_by_mean", "best by mean"), ("best_by_worst", "best by worst case")):
-        d = b[key]
-        if d is None:
-            print(f"{label}: none feasible")
-            continue
-        ps = ", ".join(f"{k} = {v:g}" for k, v in d["parameters"].items())
-        print(
-            f"{label}: {ps}; k = {d['k_N_per_mm']:.4g} N/mm, F0 = {d['F0_N']:.4g} N; "
-            f"rms mean {d['objective_mean_Nm']:.3f} N·m, worst {d['objective_worst_Nm']:.3f} N·m"
-        )
-    s = b["baseline"]
-    print(
-        f"the study's geometry: rms mean {s['objective_mean_Nm']:.3f} N·m, worst "
-        f"{s['objective_worst_Nm']:.3f} N·m (k = {s['k_N_per_mm']:.4g} N/mm, F0 = "
-        f"{s['F0_N']:.4g} N)" + ("" if s["feasible"] else f"; infeasible: {s['reason']}")
-    )
+    print(f"objective: rms of {', '.join(res.best['coordinates'])} [N·m] per trial × load")
+    print_best(res.best)
     for name in ("sweep.parquet", "best.json", "pareto.png"):
         print(f"wrote {os.path.join(args.out, name)}")
     print(f"done in {time.perf_counter() - t0:.1f} s")

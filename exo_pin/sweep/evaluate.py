@@ -24,7 +24,7 @@ from ..mechanism.params import LegParams
 from ..vocabulary import HUMAN_JOINTS
 from .gaits import SweepGait
 
-__all__ = ["JOINTS", "ROW_COLUMNS", "evaluate_chunk", "evaluate_design"]
+__all__ = ["JOINTS", "ROW_COLUMNS", "evaluate_chunk", "evaluate_design", "with_robust_summary"]
 
 JOINTS = HUMAN_JOINTS
 ROW_COLUMNS = (
@@ -135,6 +135,12 @@ def evaluate_design(
             row[f"rms_{j}_Nm"] = float(np.sqrt(np.mean(ug[:, i] ** 2)))
             row[f"peak_{j}_Nm"] = float(np.max(np.abs(ug[:, i])))
         rows.append(row)
+    return with_robust_summary(rows, reasons)
+
+
+def with_robust_summary(rows: list[dict[str, Any]], reasons: Sequence[str]) -> list[dict[str, Any]]:
+    """Add a design's robust summary to each of its rows (one per gait): feasible (no reason),
+    the first reason, the mean and the worst of the objective over the gaits."""
     obj = np.array([r["objective_Nm"] for r in rows])
     for r in rows:
         r.update(

@@ -101,12 +101,13 @@ def _progress(done: int, total: int, t0: float, stream: Any) -> None:
     stream.flush()
 
 
-def _chunk_size(space: DesignSpace, base: LegParams, gaits: Sequence[SweepGait]) -> int:
-    """Designs per chunk so that one takes about :data:`TARGET_CHUNK_S` here."""
+def timed_chunk_size(evaluate_one: Callable[[], object], n_designs: int) -> int:
+    """Designs per chunk so that one takes about :data:`TARGET_CHUNK_S` here, from the time
+    ``evaluate_one()`` (one design on every gait) takes."""
     t0 = time.perf_counter()
-    evaluate_design(0, space.design(0), base, gaits)
+    evaluate_one()
     per = max(time.perf_counter() - t0, 1e-4)
-    return int(max(1, min(len(space), round(TARGET_CHUNK_S / per))))
+    return int(max(1, min(n_designs, round(TARGET_CHUNK_S / per))))
 
 
 def _is_chunk_folder(folder: Path) -> bool:
@@ -189,40 +190,13 @@ def run_sweep(
                 resume=resume, chunk_size=chunk_size, progress=progress, folder=opened,
             )  # fmt: skip
     folder.check_free(*NAMES)  # before the work
-
-    def pick_size() -> int:
-        return chunk_size if chunk_size else _chunk_size(space, base, gaits)
-
-    size = _prepare(out, _fingerprint(space, base, gaits), len(space), resume, pick_size, folder)
-    n_chunks = -(-len(space) // size)
-    paths = [out / "chunks" / f"chunk-{c:06d}.parquet" for c in range(n_chunks)]
-    todo = [c for c in range(n_chunks) if not paths[c].is_file()]
-
-    def designs(c: int) -> list[tuple[int, dict[str, float]]]:
-        return [(i, space.design(i)) for i in range(c * size, min(len(space), (c + 1) * size))]
-
-    stream = sys.stderr
-    t0 = time.perf_counter()
-    done = n_chunks - len(todo)
-    if progress:
-        _progress(done, n_chunks, t0, stream)
-    if serial:
-        for c in todo:
-            write_table(paths[c], chunk_table(designs(c), base, gaits, space.names))
-            done += 1
-            if progress:
-                _progress(done, n_chunks, t0, stream)
-    elif todo:
-
-        def tick(k: int) -> None:
-            if progress:
-                _progress(done + k, n_chunks, t0, stream)
-
-        compute_s = _run_dask(
-            todo, designs, base, gaits, paths, space.names, scheduler, workers, tick
-        )
-    if serial or not todo:
-        compute_s = time.perf_counter() - t0
+    chunks = compute_chunks(
+        space, out, _fingerprint(space, base, gaits), chunk_table, base, list(gaits),
+        lambda: evaluate_design(0, space.design(0), base, gaits), folder,
+        scheduler=scheduler, workers=workers, serial=serial, resume=resume,
+        chunk_size=chunk_size, progress=progress,
+    )  # fmt: skip
+    paths = chunks.paths
     final = folder.write_with("sweep.parquet", lambda tmp: concat_chunks(paths, tmp, space.names))
     table = summary_columns(final, space.names)
     baseline_values = {n: float(getattr(base, n)) for n in space.names}
@@ -239,7 +213,81 @@ def run_sweep(
     best = best_designs(table, space.names, baseline)
     folder.write_text("best.json", json.dumps(best, indent=2) + "\n")
     folder.write_with("pareto.png", lambda tmp: plot_pareto(table, space.names, tmp))
-    return SweepResult(out, len(space), len(gaits), n_chunks, size, len(todo), compute_s, best)
+    return chunks.result(out, len(space), len(gaits), best)
+
+
+@dataclass(frozen=True)
+class ChunkRun:
+    """The chunks of a sweep on disk: their paths, size, and what this run computed."""
+
+    paths: list[Path]
+    size: int
+    computed: int
+    compute_s: float
+
+    def result(self, out: Path, n_designs: int, n_gaits: int, best: dict[str, Any]) -> SweepResult:
+        return SweepResult(
+            out, n_designs, n_gaits, len(self.paths), self.size, self.computed, self.compute_s, best
+        )
+
+
+def compute_chunks(
+    space: DesignSpace,
+    out: Path,
+    fingerprint: str,
+    task: Callable[..., Any],
+    base: Any,
+    gaits: list[Any],
+    evaluate_one: Callable[[], object],
+    folder: OutputFolder,
+    *,
+    scheduler: str | None,
+    workers: int | None,
+    serial: bool,
+    resume: bool,
+    chunk_size: int | None,
+    progress: bool,
+) -> ChunkRun:
+    """Split the designs into chunks and compute the missing ones into ``OUT/chunks/``.
+
+    ``task(designs, base, gaits, names)`` computes one chunk's table: in this process when
+    ``serial``, else on Dask with ``base`` and ``gaits`` scattered once. The chunk size is
+    ``chunk_size``, or the one recorded by the run being resumed, or timed with
+    ``evaluate_one`` (:func:`timed_chunk_size`).
+    """
+
+    def pick_size() -> int:
+        return chunk_size if chunk_size else timed_chunk_size(evaluate_one, len(space))
+
+    size = _prepare(out, fingerprint, len(space), resume, pick_size, folder)
+    n_chunks = -(-len(space) // size)
+    paths = [out / "chunks" / f"chunk-{c:06d}.parquet" for c in range(n_chunks)]
+    todo = [c for c in range(n_chunks) if not paths[c].is_file()]
+
+    def designs(c: int) -> list[tuple[int, dict[str, float]]]:
+        return [(i, space.design(i)) for i in range(c * size, min(len(space), (c + 1) * size))]
+
+    stream = sys.stderr
+    t0 = time.perf_counter()
+    done = n_chunks - len(todo)
+    if progress:
+        _progress(done, n_chunks, t0, stream)
+    if serial or not todo:
+        for c in todo:
+            write_table(paths[c], task(designs(c), base, gaits, space.names))
+            done += 1
+            if progress:
+                _progress(done, n_chunks, t0, stream)
+        return ChunkRun(paths, size, len(todo), time.perf_counter() - t0)
+
+    def tick(k: int) -> None:
+        if progress:
+            _progress(done + k, n_chunks, t0, stream)
+
+    compute_s = _run_dask(
+        todo, designs, base, gaits, paths, space.names, scheduler, workers, tick, task
+    )
+    return ChunkRun(paths, size, len(todo), compute_s)
 
 
 def chunk_table(

@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import sys
-import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -42,15 +40,15 @@ from ..wearer.spring_design import (
     exact_optimum,
     select_coordinates,
 )
+from .evaluate import with_robust_summary
 from .outputs import (
     best_designs,
     concat_chunks,
     plot_pareto,
     rows_table,
     summary_columns,
-    write_table,
 )
-from .run import NAMES, TARGET_CHUNK_S, SweepResult, _prepare, _progress, _run_dask
+from .run import NAMES, SweepResult, compute_chunks
 from .space import DesignSpace
 
 __all__ = [
@@ -241,13 +239,7 @@ def evaluate_wearer_design(
             row[f"rms_{name}_Nm"] = float(np.sqrt(np.mean(u[:, j] ** 2)))
             row[f"peak_{name}_Nm"] = float(np.max(np.abs(u[:, j])))
         rows.append(row)
-    obj = np.array([r["objective_Nm"] for r in rows])
-    for r in rows:
-        r.update(
-            feasible=not reasons, reason=reasons[0] if reasons else "",
-            objective_mean_Nm=float(np.mean(obj)), objective_worst_Nm=float(np.max(obj)),
-        )  # fmt: skip
-    return rows
+    return with_robust_summary(rows, reasons)
 
 
 def wearer_chunk_table(
@@ -320,47 +312,13 @@ def run_wearer_sweep(
     folder.check_free(*NAMES)  # before the work
     coords = _coords(setting, trials)
 
-    def pick_size() -> int:
-        if chunk_size:
-            return chunk_size
-        t0 = time.perf_counter()
-        evaluate_wearer_design(0, space.design(0), setting, trials)
-        per = max(time.perf_counter() - t0, 1e-4)
-        return int(max(1, min(len(space), round(TARGET_CHUNK_S / per))))
-
-    size = _prepare(
-        out, _fingerprint(space, setting, trials), len(space), resume, pick_size, folder
-    )
-    n_chunks = -(-len(space) // size)
-    paths = [out / "chunks" / f"chunk-{c:06d}.parquet" for c in range(n_chunks)]
-    todo = [c for c in range(n_chunks) if not paths[c].is_file()]
-
-    def designs(c: int) -> list[tuple[int, dict[str, float]]]:
-        return [(i, space.design(i)) for i in range(c * size, min(len(space), (c + 1) * size))]
-
-    t0 = time.perf_counter()
-    done = n_chunks - len(todo)
-    if progress:
-        _progress(done, n_chunks, t0, sys.stderr)
-    compute_s = 0.0
-    if serial:
-        for c in todo:
-            write_table(paths[c], wearer_chunk_table(designs(c), setting, trials, space.names))
-            done += 1
-            if progress:
-                _progress(done, n_chunks, t0, sys.stderr)
-    elif todo:
-
-        def tick(k: int) -> None:
-            if progress:
-                _progress(done + k, n_chunks, t0, sys.stderr)
-
-        compute_s = _run_dask(
-            todo, designs, setting, list(trials), paths, space.names, scheduler, workers, tick,
-            task=wearer_chunk_table,
-        )  # fmt: skip
-    if serial or not todo:
-        compute_s = time.perf_counter() - t0
+    chunks = compute_chunks(
+        space, out, _fingerprint(space, setting, trials), wearer_chunk_table, setting,
+        list(trials), lambda: evaluate_wearer_design(0, space.design(0), setting, trials),
+        folder, scheduler=scheduler, workers=workers, serial=serial, resume=resume,
+        chunk_size=chunk_size, progress=progress,
+    )  # fmt: skip
+    paths = chunks.paths
     columns = row_columns(coords)
     final = folder.write_with(
         "sweep.parquet", lambda tmp: concat_chunks(paths, tmp, space.names, columns)
@@ -377,8 +335,7 @@ def run_wearer_sweep(
     )  # fmt: skip
     folder.write_text("best.json", json.dumps(best, indent=2) + "\n")
     folder.write_with("pareto.png", lambda tmp: plot_pareto(table, space.names, tmp))
-    n_cases = len(trials) * len(setting.loads_kg)
-    return SweepResult(out, len(space), n_cases, n_chunks, size, len(todo), compute_s, best)
+    return chunks.result(out, len(space), len(trials) * len(setting.loads_kg), best)
 
 
 _BASELINE = ("feasible", "reason", "k_N_per_mm", "F0_N", "objective_mean_Nm",
