@@ -35,12 +35,9 @@ Notes on meshcat 0.3.2, measured:
 
 from __future__ import annotations
 
-import contextlib
 import math
-import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -48,28 +45,18 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..checks import positive
-from ..errors import OutputExistsError, ParameterError
+from ..errors import ParameterError
 from ..mechanism.closure import loop_residual
 from ..mechanism.model import Mechanism
-from .camera import SideCamera
 from .colours import (
-    BACKGROUND_BOTTOM_RGB,
-    BACKGROUND_TOP_RGB,
     FORCE_LEVELS,
-    LEGEND_PX,
     force_colour,
     force_level,
     legend_png,
     level_centres_N,
 )
-from .page import with_seek_script
+from .playback import Playback, draw_legend, set_stage
 from .scene import Visual, hex_colour, meshcat_geometry, reach_m, rot_x, urdf_text, visuals_of
-from .server import (
-    LiveViewer,
-    ViewerError,
-    answers_in_time,
-    interrupt_on_termination,
-)
 
 if TYPE_CHECKING:
     import meshcat
@@ -83,7 +70,7 @@ _ASSEMBLY_TOLERANCE_M = 1e-6
 
 
 @dataclass(frozen=True, eq=False)
-class LegAnimation:
+class LegAnimation(Playback):
     """A closed-loop motion of a mechanism, ready to be shown in meshcat.
 
     Attributes:
@@ -109,6 +96,8 @@ class LegAnimation:
     caption: str = ""
     _visuals: tuple[Visual, ...] = field(init=False, repr=False)
     _poses: NDArray[np.float64] = field(init=False, repr=False)
+    LEGEND_HEIGHT = 0.55  # of the motion's height, beside it (Playback.legend_box_m)
+    LEGEND_GAP_M = 0.06
 
     def __post_init__(self) -> None:
         q = np.array(self.q, dtype=float)
@@ -226,25 +215,8 @@ class LegAnimation:
         hi = (centres + reach[None, :, None]).max(axis=(0, 1))
         return lo, hi
 
-    def legend_box_m(self) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
-        """The legend's x-z rectangle ``(lo, hi)`` in world coordinates [m] (None: no legend)."""
-        if self.spring_force_N is None:
-            return None
-        lo, hi = self._extent_xz()
-        height = 0.55 * (hi[1] - lo[1])
-        width = height * LEGEND_PX[0] / LEGEND_PX[1]
-        x0 = hi[0] + 0.06
-        zc = 0.5 * (lo[1] + hi[1])
-        return np.array([x0, zc - height / 2]), np.array([x0 + width, zc + height / 2])
-
-    @property
-    def camera(self) -> SideCamera:
-        """The side camera that frames the whole motion and the legend."""
-        lo, hi = self._extent_xz()
-        box = self.legend_box_m()
-        if box is not None:
-            lo, hi = np.minimum(lo, box[0]), np.maximum(hi, box[1])
-        return SideCamera.fit(lo, hi)
+    def _seek_times_s(self) -> NDArray[np.float64]:
+        return self._keys_s()[: self.n_samples]
 
     def _keys_s(self) -> NDArray[np.float64]:
         t = self.times_s - self.times_s[0]
@@ -260,13 +232,7 @@ class LegAnimation:
         import meshcat.geometry as mcg
 
         cam = self.camera
-        vis["/Grid"].set_property("visible", False)
-        vis["/Axes"].set_property("visible", False)
-        vis["/Background"].set_property("top_color", list(BACKGROUND_TOP_RGB))
-        vis["/Background"].set_property("bottom_color", list(BACKGROUND_BOTTOM_RGB))
-        vis["/Cameras/default/rotated/<object>"].set_property("position", cam.viewer_position)
-        vis["/Cameras/default/rotated/<object>"].set_property("fov", cam.fov_deg)
-
+        set_stage(vis, cam)
         root = vis["exo_leg"]
         root.set_transform(cam.scene_offset)
         visuals = self._visuals
@@ -294,17 +260,7 @@ class LegAnimation:
 
         box = self.legend_box_m()
         if box is not None:
-            lo, hi = box
-            png = legend_png(self.limit_N, self.caption)
-            texture = mcg.ImageTexture(mcg.PngImage(png))
-            legend = root["legend"]
-            legend.set_object(
-                mcg.Box([hi[0] - lo[0], 0.002, hi[1] - lo[1]]),
-                mcg.MeshBasicMaterial(color=0xFFFFFF, map=texture),
-            )
-            m = np.eye(4)
-            m[[0, 2], 3] = 0.5 * (lo + hi)
-            legend.set_transform(m)
+            draw_legend(root["legend"], box, legend_png(self.limit_N, self.caption), np.eye(4))
 
         vis.set_animation(self._animation(mca, vis), play=True, repetitions=math.inf)
 
@@ -326,67 +282,3 @@ class LegAnimation:
                         node = frame[f"exo_leg/{v.name}/force_{lev:02d}"]
                         node.set_property("visible", "boolean", bool(levels[i] == lev))
         return anim
-
-    def static_html(self) -> str:
-        """The self-contained page: meshcat's ``static_html`` plus a frame-seeking script."""
-        with LiveViewer.start() as viewer, answers_in_time():
-            self.draw(viewer.vis)
-            html = viewer.vis.static_html()
-        return with_seek_script(html, self._keys_s()[: self.n_samples])
-
-    def write_html(self, path: str | Path, *, overwrite: bool = False) -> Path:
-        """Write the self-contained animated page; it plays offline from ``file://``.
-
-        Args:
-            path: the ``.html`` file to write.
-            overwrite: replace an existing file (otherwise :class:`OutputExistsError`).
-
-        Returns:
-            The path written.
-        """
-        path = Path(path)
-        if path.exists() and not overwrite:
-            raise OutputExistsError(path)
-        html = self.static_html()
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(html, encoding="utf-8")
-        return path
-
-    def serve(self, port: int | None = None) -> LiveViewer:
-        """Start a loopback meshcat server showing the animation; close it when done.
-
-        Args:
-            port: the web port (default: the first free one from 7000).
-        """
-        viewer = LiveViewer.start(port)
-        try:
-            with answers_in_time():
-                self.draw(viewer.vis)
-        except BaseException:
-            viewer.close()
-            raise
-        return viewer
-
-    def live(
-        self,
-        port: int | None = None,
-        *,
-        print_fn: Callable[[str], None] = print,
-        stop: threading.Event | None = None,
-    ) -> None:
-        """Serve the animation on the loopback address, print the URL, block until Ctrl-C.
-
-        Args:
-            port: the web port (default: the first free one from 7000).
-            print_fn: where the URL goes.
-            stop: an event that ends the wait (for tests and embedding), besides Ctrl-C.
-        """
-        with self.serve(port) as viewer, interrupt_on_termination():
-            print_fn(f"meshcat viewer (loopback only): {viewer.url}")
-            print_fn("playing in a loop; Ctrl-C to stop")
-            waiter = stop if stop is not None else threading.Event()
-            with contextlib.suppress(KeyboardInterrupt):
-                while viewer.alive() and not waiter.wait(0.5):
-                    pass
-            if not viewer.alive():
-                raise ViewerError("the meshcat server stopped unexpectedly")

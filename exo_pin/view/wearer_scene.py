@@ -16,32 +16,23 @@ length changes (the OpenSim knee translates) are unit cylinders with an animated
 
 from __future__ import annotations
 
-import contextlib
 import math
-import threading
-from collections.abc import Callable
 from dataclasses import dataclass, replace
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ..errors import OutputExistsError, ParameterError
-from .camera import SideCamera
+from ..errors import ParameterError
 from .colours import (
-    BACKGROUND_BOTTOM_RGB,
-    BACKGROUND_TOP_RGB,
-    LEGEND_PX,
     force_colour,
     force_level,
     legend_png,
     level_centres_N,
 )
-from .page import with_seek_script
+from .playback import Playback, draw_legend, set_stage
 from .scene import hex_colour
-from .server import LiveViewer, ViewerError, answers_in_time, interrupt_on_termination
 
 if TYPE_CHECKING:
     import meshcat
@@ -229,7 +220,7 @@ def wearer_scene(
 
 
 @dataclass(frozen=True, eq=False)
-class WearerScene:
+class WearerScene(Playback):
     """The wearer and the device over a trial, ready for meshcat.
 
     Attributes:
@@ -264,28 +255,12 @@ class WearerScene:
         """:attr:`ends_m` in the viewer's axes (z up), ``(T, S, 2, 3)``."""
         return np.einsum("ij,tsej->tsei", self.up, self.ends_m)
 
-    def legend_box_m(self) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
-        if self.spring_force_N is None:
-            return None
-        lo, hi = self._extent_xz()
-        height = 0.5 * (hi[1] - lo[1])
-        width = height * LEGEND_PX[0] / LEGEND_PX[1]
-        x0 = hi[0] + 0.1
-        zc = 0.5 * (lo[1] + hi[1])
-        return np.array([x0, zc - height / 2]), np.array([x0 + width, zc + height / 2])
-
     def _extent_xz(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         p = self.view_points()[..., [0, 2]].reshape(-1, 2)
         return p.min(axis=0) - 0.05, p.max(axis=0) + 0.05
 
-    @property
-    def camera(self) -> SideCamera:
-        """The side camera that frames the whole trial and the legend."""
-        lo, hi = self._extent_xz()
-        box = self.legend_box_m()
-        if box is not None:
-            lo, hi = np.minimum(lo, box[0]), np.maximum(hi, box[1])
-        return SideCamera.fit(lo, hi)
+    def _seek_times_s(self) -> NDArray[np.float64]:
+        return self.times_s - self.times_s[0]
 
     def draw(self, vis: meshcat.Visualizer) -> None:
         """Send the scene (camera, background, wearer, device, legend) and the animation."""
@@ -293,12 +268,7 @@ class WearerScene:
         import meshcat.geometry as mcg
 
         cam = self.camera
-        vis["/Grid"].set_property("visible", False)
-        vis["/Axes"].set_property("visible", False)
-        vis["/Background"].set_property("top_color", list(BACKGROUND_TOP_RGB))
-        vis["/Background"].set_property("bottom_color", list(BACKGROUND_BOTTOM_RGB))
-        vis["/Cameras/default/rotated/<object>"].set_property("position", cam.viewer_position)
-        vis["/Cameras/default/rotated/<object>"].set_property("fov", cam.fov_deg)
+        set_stage(vis, cam)
         up = np.eye(4)
         up[:3, :3] = self.up
         vis["wearer"].set_transform(cam.scene_offset @ up)
@@ -323,15 +293,8 @@ class WearerScene:
                 node["shape"].set_object(geometry, material)
         box = self.legend_box_m()
         if box is not None:
-            lo, hi = box
-            texture = mcg.ImageTexture(mcg.PngImage(legend_png(self.limit_N, self.caption)))
-            vis["wearer_legend"].set_object(
-                mcg.Box([hi[0] - lo[0], 0.002, hi[1] - lo[1]]),
-                mcg.MeshBasicMaterial(color=0xFFFFFF, map=texture),
-            )
-            m = cam.scene_offset.copy()
-            m[[0, 2], 3] += 0.5 * (lo + hi)
-            vis["wearer_legend"].set_transform(m)
+            png = legend_png(self.limit_N, self.caption)
+            draw_legend(vis["wearer_legend"], box, png, cam.scene_offset)
         vis.set_animation(self._animation(mca, vis, lengths), play=True, repetitions=math.inf)
 
     def _animation(self, mca: Any, vis: meshcat.Visualizer, lengths: NDArray[np.float64]) -> Any:
@@ -353,41 +316,3 @@ class WearerScene:
                     for v in sorted(set(lev.tolist())):
                         node[f"force_{v:02d}"].set_property("visible", "boolean", bool(lev[i] == v))
         return anim
-
-    def static_html(self) -> str:
-        """The self-contained page: meshcat's ``static_html`` plus a frame-seeking script."""
-        with LiveViewer.start() as viewer, answers_in_time():
-            self.draw(viewer.vis)
-            html = viewer.vis.static_html()
-        return with_seek_script(html, (self.times_s - self.times_s[0]))
-
-    def write_html(self, path: str | Path, *, overwrite: bool = False) -> Path:
-        """Write the animated page (plays offline from ``file://``); keeps a file unless told."""
-        path = Path(path)
-        if path.exists() and not overwrite:
-            raise OutputExistsError(path)
-        html = self.static_html()
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(html, encoding="utf-8")
-        return path
-
-    def live(
-        self,
-        port: int | None = None,
-        *,
-        print_fn: Callable[[str], None] = print,
-        stop: threading.Event | None = None,
-    ) -> None:
-        """Serve the animation on the loopback address, print the URL, block until Ctrl-C."""
-        viewer = LiveViewer.start(port)
-        with viewer, interrupt_on_termination():
-            with answers_in_time():
-                self.draw(viewer.vis)
-            print_fn(f"meshcat viewer (loopback only): {viewer.url}")
-            print_fn("playing in a loop; Ctrl-C to stop")
-            waiter = stop if stop is not None else threading.Event()
-            with contextlib.suppress(KeyboardInterrupt):
-                while viewer.alive() and not waiter.wait(0.5):
-                    pass
-            if not viewer.alive():
-                raise ViewerError("the meshcat server stopped unexpectedly")
