@@ -41,8 +41,10 @@ from numpy.typing import NDArray
 from ..errors import ExportError
 from ..mechanism.model import Mechanism
 from .tree import (
+    add_header,
     add_inertial,
     assembled_reference,
+    check_numerics,
     children,
     floored_bodies,
     joint_kind_axis,
@@ -66,7 +68,6 @@ DEFAULT_INERTIA_FLOOR_KGM2 = 1e-12
 DEFAULT_TIMESTEP_S = 1e-3
 """The exported ``<option timestep>`` [s] (integrator RK4)."""
 
-_MJ_MINVAL = 1e-15
 _VISUAL_RADIUS_M = 0.012
 
 
@@ -106,13 +107,7 @@ def mechanism_to_mjcf(
             spring is asked for on a mechanism that declares none.
     """
     model = mech.model
-    if not math.isfinite(timestep_s) or timestep_s <= 0:
-        raise ExportError(f"timestep_s must be a positive number of seconds, got {timestep_s!r}")
-    if not math.isfinite(inertia_floor_kgm2) or inertia_floor_kgm2 < _MJ_MINVAL:
-        raise ExportError(
-            f"inertia_floor_kgm2 must be at least MuJoCo's mjMINVAL = {_MJ_MINVAL:g} kg·m², "
-            f"got {inertia_floor_kgm2!r}"
-        )
+    check_numerics(timestep_s, inertia_floor_kgm2)
     if spring_stiffness_n_per_m is not None:
         if mech.spring_joint is None or mech.spring_reference_length_m is None:
             raise ExportError("a spring was asked for, but the mechanism declares no spring joint")
@@ -147,22 +142,13 @@ def mechanism_to_mjcf(
                 f"to it. Bodies concerned (exact principal moments): {listed}. "
             )
         )
-    ET.SubElement(
+    add_header(
         root,
-        "compiler",
-        angle="radian",
-        autolimits="true",
-        inertiafromgeom="false",
-        boundinertia=num(inertia_floor_kgm2),
-    )
-    option = ET.SubElement(
-        root,
-        "option",
-        timestep=num(timestep_s),
+        inertia_floor_kgm2=inertia_floor_kgm2,
+        timestep_s=timestep_s,
+        gravity=model.gravity.linear,
         integrator="RK4",
-        gravity=vec(model.gravity.linear),
     )
-    ET.SubElement(option, "flag", contact="disable")
     if visual:
         default = ET.SubElement(root, "default")
         ET.SubElement(

@@ -155,3 +155,45 @@ def assembled_reference(mech: Mechanism) -> NDArray[np.float64]:
 
 def children(model: pin.Model, i: int) -> Iterator[int]:
     return (j for j in range(1, model.njoints) if model.parents[j] == i)
+
+
+MJ_MINVAL = 1e-15
+"""MuJoCo's ``mjMINVAL``: the smallest principal moment ``boundinertia`` may keep [kg·m²]."""
+
+
+def check_numerics(timestep_s: float, inertia_floor_kgm2: float) -> None:
+    """A positive time step and an inertia floor MuJoCo accepts, or :class:`ExportError`."""
+    if not math.isfinite(timestep_s) or timestep_s <= 0:
+        raise ExportError(f"timestep_s must be a positive number of seconds, got {timestep_s!r}")
+    if not math.isfinite(inertia_floor_kgm2) or inertia_floor_kgm2 < MJ_MINVAL:
+        raise ExportError(
+            f"inertia_floor_kgm2 must be at least MuJoCo's mjMINVAL = {MJ_MINVAL:g} kg·m², "
+            f"got {inertia_floor_kgm2!r}"
+        )
+
+
+def add_header(
+    root: ET.Element,
+    *,
+    inertia_floor_kgm2: float,
+    timestep_s: float,
+    gravity: ArrayLike,
+    integrator: str | None = None,
+) -> ET.Element:
+    """``<compiler>`` (radians, inertias as given, ``boundinertia``) and ``<option>`` (time
+    step, integrator if given, gravity, contacts off) under ``root``; returns the option."""
+    ET.SubElement(
+        root,
+        "compiler",
+        angle="radian",
+        autolimits="true",
+        inertiafromgeom="false",
+        boundinertia=num(inertia_floor_kgm2),
+    )
+    attrs = {"timestep": num(timestep_s)}
+    if integrator is not None:
+        attrs["integrator"] = integrator
+    attrs["gravity"] = vec(gravity)
+    option = ET.SubElement(root, "option", attrs)
+    ET.SubElement(option, "flag", contact="disable")
+    return option

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 
 from ..errors import ExportError
 from ..export.mjcf import DEFAULT_INERTIA_FLOOR_KGM2, DEFAULT_TIMESTEP_S
-from ..export.tree import add_inertial
+from ..export.tree import add_header, add_inertial, check_numerics, children
 from ..export.tree import joint_kind_axis as _joint_kind_axis
 from ..export.tree import num as _num
 from ..export.tree import principal_moments as _principal_moments
@@ -64,12 +64,6 @@ __all__ = [
 
 LOOP_PINS = (("knee", "knee_device", "knee_body"), ("cs", "cs_device", "cs_body"))
 """The two pins of each device leg: name, the device's frame, the wearer's frame."""
-
-_MJ_MINVAL = 1e-15
-
-
-def _children(model: pin.Model, i: int) -> Iterator[int]:
-    return (j for j in range(1, model.njoints) if model.parents[j] == i)
 
 
 def _body_name(model: pin.Model, i: int) -> str:
@@ -121,13 +115,7 @@ def wearer_to_mjcf(
             range, or the floor would raise a real principal moment.
     """
     model = wm.model
-    if not math.isfinite(timestep_s) or timestep_s <= 0:
-        raise ExportError(f"timestep_s must be a positive number of seconds, got {timestep_s!r}")
-    if not math.isfinite(inertia_floor_kgm2) or inertia_floor_kgm2 < _MJ_MINVAL:
-        raise ExportError(
-            f"inertia_floor_kgm2 must be at least MuJoCo's mjMINVAL = {_MJ_MINVAL:g} kg·m², "
-            f"got {inertia_floor_kgm2!r}"
-        )
+    check_numerics(timestep_s, inertia_floor_kgm2)
     if spring is not None:
         k, f0 = (float(x) for x in spring)
         if not (math.isfinite(k) and k > 0 and math.isfinite(f0)):
@@ -148,18 +136,12 @@ def wearer_to_mjcf(
             "Pinocchio q by joint name; loops are site-to-site connect constraints. "
         )
     )
-    ET.SubElement(
+    add_header(
         root,
-        "compiler",
-        angle="radian",
-        autolimits="true",
-        inertiafromgeom="false",
-        boundinertia=_num(inertia_floor_kgm2),
+        inertia_floor_kgm2=inertia_floor_kgm2,
+        timestep_s=timestep_s,
+        gravity=model.gravity.linear,
     )
-    option = ET.SubElement(
-        root, "option", timestep=_num(timestep_s), gravity=_vec(model.gravity.linear)
-    )
-    ET.SubElement(option, "flag", contact="disable")
     worldbody = ET.SubElement(root, "worldbody")
     named = set(wm.human.body_frame.values())
     pins = {f for _, a, b in loop_sites(wm) for f in (a, b)}
@@ -179,7 +161,7 @@ def wearer_to_mjcf(
             p != 0
             and model.inertias[p].mass == 0.0
             and p not in carries
-            and len(list(_children(model, p))) == 1
+            and len(list(children(model, p))) == 1
         )
 
     def add_joint(i: int) -> None:
@@ -219,10 +201,10 @@ def wearer_to_mjcf(
             # qfrc_passive = −k·(L − springref) = F0 + k·(L_ref − L)
             joint.set("stiffness", _num(k))
             joint.set("springref", _num(slides[iv].L_ref_m + f0 / k))
-        for j in _children(model, i):
+        for j in children(model, i):
             add_joint(j)
 
-    for i in _children(model, 0):
+    for i in children(model, 0):
         add_joint(i)
 
     for fid in site_frames:
@@ -232,10 +214,10 @@ def wearer_to_mjcf(
     # inertial first, then joints, sites, child bodies (the order MJCF reads best in)
     order = {"inertial": 0, "joint": 1, "site": 2, "body": 3}
     for element in {id(e): e for e in elements.values()}.values():
-        children = sorted(element, key=lambda c: order.get(c.tag, 4))
+        kids = sorted(element, key=lambda c: order.get(c.tag, 4))
         for c in list(element):
             element.remove(c)
-        element.extend(children)
+        element.extend(kids)
     if wm.legs:
         equality = ET.SubElement(root, "equality")
         for cname, a, b in loop_sites(wm):
