@@ -186,6 +186,62 @@ def _point_acc(data: pin.Data, j: int, r: NDArray[np.float64]) -> NDArray[np.flo
     return data.oMi[j].rotation @ ap
 
 
+def point_loads(
+    lengths: dict[str, float],
+    length_cs: float,
+    e_c: NDArray[np.float64],
+    f_o: NDArray[np.float64],
+    f_a6_l5: NDArray[np.float64],
+    f_a6_cyl: NDArray[np.float64],
+    f_knee: NDArray[np.float64],
+    f_cs: NDArray[np.float64],
+    f_slide: NDArray[np.float64],
+    m_a6: float,
+    *,
+    where: str,
+) -> dict[str, tuple[list[float], list[NDArray[np.float64]]]]:
+    """The point forces on each link at one instant: ``link → (stations [m], forces [N])``.
+
+    ``l4`` carries the hip pin's force ``f_o`` and the CS pin's reaction; ``l5`` the CS pin's
+    and the knee pin's (``f_knee``, on the rear chain); the CS cylinder and rod the slide
+    force ``f_slide`` split into the spring's axial force and the two bearings (piston and
+    mouth) that carry the transverse force and the moment ``m_a6`` about the CS pin [N·m];
+    the rod's end the front pin's ``f_cs``. Vectors are in the plane of the device.
+
+    Raises:
+        ExoPinError: the rod and the cylinder do not overlap (the bearings are undefined:
+            the motion leaves the CS stroke); ``where`` says when.
+    """
+    n_c = rot90(e_c)
+    s_piston, s_mouth = length_cs - lengths["l7"], lengths["l6"]
+    overlap = s_mouth - s_piston
+    if overlap <= 1e-6 or s_piston < -1e-12:
+        raise ExoPinError(
+            f"{where} the CS is {length_cs * 1000:.3f} mm long: the rod and the cylinder "
+            f"overlap by {overlap * 1000:.3f} mm, outside (0, "
+            f"{min(lengths['l6'], lengths['l7']) * 1000:.1f}] mm, so the slide's bearings "
+            "are undefined; the gait leaves the CS stroke",
+            hint="give the CS more overlap (a longer l6_mm or l7_mm) or move its pin "
+            "(a5_mm), in a copy of the parameter file",
+        )
+    f_spring = float(f_slide @ e_c)
+    transverse = float(f_slide @ n_c)
+    p_mouth = (m_a6 - s_piston * transverse) / overlap
+    p_piston = transverse - p_mouth
+    return {
+        "l4": ([0.0, lengths["l4"]], [f_o, -(f_a6_l5 + f_a6_cyl)]),
+        "l5": ([0.0, lengths["l5"]], [f_a6_l5, f_knee]),
+        "cs_cylinder": (
+            [0.0, s_piston, s_mouth],
+            [f_a6_cyl - f_spring * e_c, -p_piston * n_c, -p_mouth * n_c],
+        ),
+        "cs_rod": (
+            [0.0, length_cs - s_mouth, lengths["l7"]],
+            [f_cs, p_mouth * n_c, f_spring * e_c + p_piston * n_c],
+        ),
+    }
+
+
 def link_loads(mech: Leg, result: TorqueResult) -> dict[str, LinkLoads]:
     """The loads on ``l4``, ``l5``, the CS cylinder and rod at every sample of a torque study.
 
@@ -236,37 +292,12 @@ def link_loads(mech: Leg, result: TorqueResult) -> dict[str, LinkLoads]:
         f_a6_cyl, _ = wrench("cs_cylinder")
         f_slide, m_slide_o = wrench("cs_rod")
         e_c = axes["cs_cylinder"]
-        n_c = rot90(e_c)
         length_cs = float(np.linalg.norm(pts["cs_rod"] - pts["cs_cylinder"]))
-        s_piston = length_cs - lengths["l7"]
-        s_mouth = lengths["l6"]
-        overlap = s_mouth - s_piston
-        if overlap <= 1e-6 or s_piston < -1e-12:
-            raise ExoPinError(
-                f"at t = {t[i]:.4f} s the CS is {length_cs * 1000:.3f} mm long: the rod and the "
-                f"cylinder overlap by {overlap * 1000:.3f} mm, outside (0, "
-                f"{min(lengths['l6'], lengths['l7']) * 1000:.1f}] mm, so the slide's bearings "
-                "are undefined; the gait leaves the CS stroke",
-                hint="give the CS more overlap (a longer l6_mm or l7_mm) or move its pin "
-                "(a5_mm), in a copy of the parameter file",
-            )
-        f_spring = float(f_slide @ e_c)
-        transverse = float(f_slide @ n_c)
         m_a6 = m_slide_o - float(_cross(pts["cs_cylinder"], f_slide))
-        p_mouth = (m_a6 - s_piston * transverse) / overlap
-        p_piston = transverse - p_mouth
-        loads = {
-            "l4": ([0.0, lengths["l4"]], [f_o, -(f_a6_l5 + f_a6_cyl)]),
-            "l5": ([0.0, lengths["l5"]], [f_a6_l5, -_study(lam["knee"])]),
-            "cs_cylinder": (
-                [0.0, s_piston, s_mouth],
-                [f_a6_cyl - f_spring * e_c, -p_piston * n_c, -p_mouth * n_c],
-            ),
-            "cs_rod": (
-                [0.0, length_cs - s_mouth, lengths["l7"]],
-                [-_study(lam["cs"]), p_mouth * n_c, f_spring * e_c + p_piston * n_c],
-            ),
-        }
+        loads = point_loads(
+            lengths, length_cs, e_c, f_o, f_a6_l5, f_a6_cyl, -_study(lam["knee"]),
+            -_study(lam["cs"]), f_slide, m_a6, where=f"at t = {t[i]:.4f} s",
+        )  # fmt: skip
         for k in LINK_NAMES:
             j = jid[k]
             e = axes[k]

@@ -31,7 +31,7 @@ from ..wearer.device import WearerModel
 from ..wearer.inverse import WearerMoments
 from ..wearer.motion import WearerMotion
 from .flexible import ModalBeam, fe_frequencies_hz
-from .loads import LINK_ENDS, LINK_NAMES, LinkLoads, rot90
+from .loads import LINK_ENDS, LINK_NAMES, LinkLoads, point_loads
 from .sections import TubeSection, critical_load_N, extreme_fibre_stress_Pa, pinned_deflection_m
 
 __all__ = ["WearerLinksStudy", "run_wearer_links", "wearer_csv_rows", "wearer_link_loads"]
@@ -92,41 +92,17 @@ def wearer_link_loads(
         p_o = np.asarray(data.oMi[jid["l4"]].translation)
         p_a6 = np.asarray(data.oMi[jid["l5"]].translation)
         e_c = plane(np.asarray(data.oMi[jid["cs_cylinder"]].rotation[:, 0]))
-        n_c = rot90(e_c)
         f_o = plane(wrench["l4"].linear)
         f_a6_l5 = plane(wrench["l5"].linear)
         f_a6_cyl = plane(wrench["cs_cylinder"].linear)
         fs = wrench["cs_rod"]
         f_slide = plane(fs.linear)
         length_cs = float(q[leg.q_idx[3]])
-        s_piston, s_mouth = length_cs - lengths["l7"], lengths["l6"]
-        overlap = s_mouth - s_piston
-        if overlap <= 1e-6 or s_piston < -1e-12:
-            raise ExoPinError(
-                f"side {side}, t = {t[i]:.4f} s: the CS is {length_cs * 1000:.3f} mm long: the "
-                f"rod and the cylinder overlap by {overlap * 1000:.3f} mm, outside (0, "
-                f"{min(lengths['l6'], lengths['l7']) * 1000:.1f}] mm, so the slide's bearings "
-                "are undefined; the gait leaves the CS stroke",
-                hint="move the CS pin (a5_mm) or lengthen l6_mm / l7_mm in a copy of the "
-                "parameter file",
-            )
-        f_spring = float(f_slide @ e_c)
-        transverse = float(f_slide @ n_c)
         m_a6 = float((np.asarray(fs.angular) - np.cross(p_a6, fs.linear)) @ Rb[:, 2])
-        p_mouth = (m_a6 - s_piston * transverse) / overlap
-        p_piston = transverse - p_mouth
-        points = {
-            "l4": ([0.0, lengths["l4"]], [f_o, -(f_a6_l5 + f_a6_cyl)]),
-            "l5": ([0.0, lengths["l5"]], [f_a6_l5, lam[:2]]),
-            "cs_cylinder": (
-                [0.0, s_piston, s_mouth],
-                [f_a6_cyl - f_spring * e_c, -p_piston * n_c, -p_mouth * n_c],
-            ),
-            "cs_rod": (
-                [0.0, length_cs - s_mouth, lengths["l7"]],
-                [lam[2:], p_mouth * n_c, f_spring * e_c + p_piston * n_c],
-            ),
-        }
+        points = point_loads(
+            lengths, length_cs, e_c, f_o, f_a6_l5, f_a6_cyl, lam[:2], lam[2:], f_slide, m_a6,
+            where=f"side {side}, t = {t[i]:.4f} s:",
+        )  # fmt: skip
         g = plane(g_world)
         for k in LINK_NAMES:
             j = jid[k]
