@@ -24,6 +24,7 @@ bearings, at the cylinder's mouth and at the piston, which is statically exact.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -33,7 +34,15 @@ from ..dynamics.leg_torques import TorqueResult
 from ..errors import ExoPinError
 from ..mechanism.leg import Leg
 
-__all__ = ["LINK_ENDS", "LINK_NAMES", "LinkLoads", "link_loads", "rot90"]
+__all__ = [
+    "LINK_ENDS",
+    "LINK_LENGTH",
+    "LINK_NAMES",
+    "LinkLoads",
+    "link_loads",
+    "point_loads",
+    "rot90",
+]
 
 LINK_NAMES = ("l4", "l5", "cs_cylinder", "cs_rod")
 """The members studied, in output order."""
@@ -47,7 +56,8 @@ LINK_ENDS = {
 """Each link's first end (station 0) and second end (station = its length)."""
 
 _BODY = {"l4": "rear_hip", "l5": "rear_knee", "cs_cylinder": "cs_hinge", "cs_rod": "cs_slide"}
-_LENGTH = {"l4": "l4", "l5": "l5", "cs_cylinder": "l6", "cs_rod": "l7"}
+LINK_LENGTH = {"l4": "l4", "l5": "l5", "cs_cylinder": "l6", "cs_rod": "l7"}
+"""The parameter that is each link's length."""
 
 
 def rot90(v: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -106,6 +116,38 @@ class LinkLoads:
     com_acc_m_s2: NDArray[np.float64]
     angular_vel_rad_s: NDArray[np.float64]
     angular_acc_rad_s2: NDArray[np.float64]
+
+    @classmethod
+    def from_record(
+        cls,
+        link: str,
+        rec: dict[str, list[Any]],
+        length_m: float,
+        mass_kg: float,
+        inertia_com_kg_m2: float,
+        gravity_m_s2: float,
+        time_s: NDArray[np.float64],
+    ) -> LinkLoads:
+        """From the per-sample lists ``origin, axis, a0, a1, st, pf, aG, omega, alpha``."""
+        return cls(
+            link=link,
+            first_end=LINK_ENDS[link][0],
+            second_end=LINK_ENDS[link][1],
+            length_m=float(length_m),
+            mass_kg=float(mass_kg),
+            inertia_com_kg_m2=float(inertia_com_kg_m2),
+            gravity_m_s2=float(gravity_m_s2),
+            time_s=np.array(time_s, dtype=float),
+            origin_m=np.array(rec["origin"]),
+            axis=np.array(rec["axis"]),
+            load0_N_m=np.array(rec["a0"]),
+            load1_N_m2=np.array(rec["a1"]),
+            point_station_m=np.array(rec["st"]),
+            point_force_N=np.array(rec["pf"]),
+            com_acc_m_s2=np.array(rec["aG"]),
+            angular_vel_rad_s=np.array(rec["omega"]),
+            angular_acc_rad_s2=np.array(rec["alpha"]),
+        )
 
     @property
     def normal(self) -> NDArray[np.float64]:
@@ -306,7 +348,7 @@ def link_loads(mech: Leg, result: TorqueResult) -> dict[str, LinkLoads]:
             omega = float((kin.oMi[j].rotation @ kin.v[j].angular)[1])
             alpha = float((kin.oMi[j].rotation @ kin.a[j].angular)[1])
             a1 = alpha * rot90(e) - omega**2 * e
-            mu = inertia.mass / lengths[_LENGTH[k]]
+            mu = inertia.mass / lengths[LINK_LENGTH[k]]
             rec = out[k]
             rec["origin"].append(pts[k])
             rec["axis"].append(e)
@@ -319,25 +361,8 @@ def link_loads(mech: Leg, result: TorqueResult) -> dict[str, LinkLoads]:
             rec["alpha"].append(np.array(alpha))
     result_links = {}
     for k in LINK_NAMES:
-        j = jid[k]
-        rec = out[k]
-        result_links[k] = LinkLoads(
-            link=k,
-            first_end=LINK_ENDS[k][0],
-            second_end=LINK_ENDS[k][1],
-            length_m=lengths[_LENGTH[k]],
-            mass_kg=float(model.inertias[j].mass),
-            inertia_com_kg_m2=float(model.inertias[j].inertia[1, 1]),
-            gravity_m_s2=g,
-            time_s=np.array(t, dtype=float),
-            origin_m=np.array(rec["origin"]),
-            axis=np.array(rec["axis"]),
-            load0_N_m=np.array(rec["a0"]),
-            load1_N_m2=np.array(rec["a1"]),
-            point_station_m=np.array(rec["st"]),
-            point_force_N=np.array(rec["pf"]),
-            com_acc_m_s2=np.array(rec["aG"]),
-            angular_vel_rad_s=np.array(rec["omega"]),
-            angular_acc_rad_s2=np.array(rec["alpha"]),
+        inertia = model.inertias[jid[k]]
+        result_links[k] = LinkLoads.from_record(
+            k, out[k], lengths[LINK_LENGTH[k]], inertia.mass, inertia.inertia[1, 1], g, t
         )
     return result_links

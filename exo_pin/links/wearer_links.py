@@ -31,13 +31,12 @@ from ..wearer.device import WearerModel
 from ..wearer.inverse import WearerMoments
 from ..wearer.motion import WearerMotion
 from .flexible import ModalBeam, fe_frequencies_hz
-from .loads import LINK_ENDS, LINK_NAMES, LinkLoads, point_loads
+from .loads import LINK_LENGTH, LINK_NAMES, LinkLoads, point_loads
 from .sections import TubeSection, critical_load_N, extreme_fibre_stress_Pa, pinned_deflection_m
 
 __all__ = ["WearerLinksStudy", "run_wearer_links", "wearer_csv_rows", "wearer_link_loads"]
 
 _BODY = {"l4": "rear_hip", "l5": "rear_knee", "cs_cylinder": "cs_hinge", "cs_rod": "cs_slide"}
-_LENGTH = {"l4": "l4", "l5": "l5", "cs_cylinder": "l6", "cs_rod": "l7"}
 _FINE = 401
 _FLEXIBLE = ("l4", "l5")
 
@@ -117,7 +116,7 @@ def wearer_link_loads(
             lever = np.asarray(inertia.lever)
             vg = np.asarray(vj.linear) + np.cross(w_loc, lever)
             a_g = R @ (np.asarray(aj.linear) + np.cross(al_loc, lever) + np.cross(w_loc, vg))
-            mu = inertia.mass / lengths[_LENGTH[k]]
+            mu = inertia.mass / lengths[LINK_LENGTH[k]]
             r = rec[k]
             r["origin"].append(plane(np.asarray(data.oMi[j].translation) - p_o))
             r["axis"].append(plane(R @ e_loc))
@@ -130,25 +129,9 @@ def wearer_link_loads(
             r["alpha"].append(float((R @ al_loc) @ Rb[:, 2]))
     out = {}
     for k in LINK_NAMES:
-        r, inertia = rec[k], model.inertias[jid[k]]
-        out[k] = LinkLoads(
-            link=k,
-            first_end=LINK_ENDS[k][0],
-            second_end=LINK_ENDS[k][1],
-            length_m=lengths[_LENGTH[k]],
-            mass_kg=float(inertia.mass),
-            inertia_com_kg_m2=float(inertia.inertia[2, 2]),
-            gravity_m_s2=0.0,
-            time_s=np.array(t, dtype=float),
-            origin_m=np.array(r["origin"]),
-            axis=np.array(r["axis"]),
-            load0_N_m=np.array(r["a0"]),
-            load1_N_m2=np.array(r["a1"]),
-            point_station_m=np.array(r["st"]),
-            point_force_N=np.array(r["pf"]),
-            com_acc_m_s2=np.array(r["aG"]),
-            angular_vel_rad_s=np.array(r["omega"]),
-            angular_acc_rad_s2=np.array(r["alpha"]),
+        inertia = model.inertias[jid[k]]
+        out[k] = LinkLoads.from_record(
+            k, rec[k], lengths[LINK_LENGTH[k]], inertia.mass, inertia.inertia[2, 2], 0.0, t
         )
     return out
 
