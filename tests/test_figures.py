@@ -207,12 +207,44 @@ def test_the_server_and_the_client_name_the_same_files() -> None:
     )
 
 
-def test_the_server_without_go_exits_at_once(tmp_path) -> None:
-    proc = subprocess.run(
-        [sys.executable, "-m", "exo_pin.report.figure_server", str(tmp_path)],
+def _server(tmp_path: Path, origin: str) -> subprocess.CompletedProcess[bytes]:
+    return subprocess.run(
+        [sys.executable, "-P", "-m", "exo_pin.report.figure_server", str(tmp_path), origin],
         input=b"",
         capture_output=True,
         timeout=120,
     )
+
+
+def test_the_server_without_go_exits_at_once(tmp_path) -> None:
+    import exo_pin
+
+    proc = _server(tmp_path, exo_pin.__file__)
     assert proc.returncode == 0 and proc.stderr == b""
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_server_of_another_exo_pin_refuses_to_draw(tmp_path) -> None:
+    proc = _server(tmp_path, str(tmp_path / "elsewhere" / "exo_pin" / "__init__.py"))
+    assert proc.returncode == 3 and proc.stderr == b""
+
+
+def test_an_exo_pin_in_the_working_folder_is_not_the_workers(tmp_path, monkeypatch) -> None:
+    """``python -m`` would import a package from the working folder before the installed one:
+    a stale checkout there must not draw the run's figures."""
+    fake = tmp_path / "cwd" / "exo_pin" / "report"
+    fake.mkdir(parents=True)
+    (fake.parent / "__init__.py").write_text("")
+    (fake / "__init__.py").write_text("")
+    (fake / "figure_server.py").write_text(
+        "import pathlib, pickle, sys\n"
+        "d = pathlib.Path(sys.argv[1]); sys.stdin.readline()\n"
+        "jobs = pickle.loads((d / 'jobs.pickle').read_bytes())\n"
+        "for name, *_ in jobs: (d / name).write_bytes(b'not a figure')\n"
+        "(d / 'results.pickle').write_bytes(pickle.dumps({n: 'ok' for n, *_ in jobs}))\n"
+    )
+    monkeypatch.chdir(tmp_path / "cwd")
+    monkeypatch.syspath_prepend(str(ROOT))  # the tests' drawing functions, not the fake
+    expected = _write(tmp_path / "here", _jobs(2), enabled=False, remote=1)
+    assert _write(tmp_path / "there", _jobs(2), enabled=True, remote=1) == expected
+    assert REPORTS["there"] == {"sq1.png": "ok"}

@@ -1,4 +1,4 @@
-"""The figure worker's process: ``python -m exo_pin.report.figure_server FOLDER``.
+"""The figure worker's process: ``python -P -m exo_pin.report.figure_server FOLDER ORIGIN``.
 
 Started by :class:`~exo_pin.report.figure_worker.FigureWorker` when a run begins. It imports
 matplotlib at once (the run computes meanwhile), then waits for one line on its standard input:
@@ -6,7 +6,9 @@ matplotlib at once (the run computes meanwhile), then waits for one line on its 
 ``draw(*args, FOLDER/name, **kwargs)`` for each and writes ``FOLDER/results.pickle``: name →
 ``"ok"`` or the error's text (the run then draws that figure itself and meets the error). End
 of input without ``go`` means the run needs nothing: the process exits. It imports nothing of
-exo-pin but what the pickled jobs name, so it is ready soon.
+exo-pin but what the pickled jobs name, so it is ready soon. ``ORIGIN`` is the run's
+``exo_pin/__init__.py``: a server that imported another exo_pin exits at once (code 3), and
+the run draws everything itself.
 """
 
 from __future__ import annotations
@@ -52,9 +54,16 @@ def serve(folder: Path) -> int:
     return 0
 
 
+def same_package(origin: str) -> bool:
+    """Whether the exo_pin imported here is the run's (``origin``: its ``__init__.py``)."""
+    import exo_pin
+
+    return Path(exo_pin.__file__).resolve() == Path(origin).resolve()
+
+
 if __name__ == "__main__":
     try:
-        code = serve(Path(sys.argv[1]))
+        code = serve(Path(sys.argv[1])) if same_package(sys.argv[2]) else 3
     except KeyboardInterrupt:  # Ctrl-C reaches the whole process group; the run reports it
         code = 130
     # The run waits for this exit: skip the interpreter's teardown of matplotlib (~0.1 s).

@@ -107,13 +107,21 @@ class FigureWorker:
     def _start(self) -> None:
         if not sys.executable:  # an embedded interpreter: no Python to start
             return
+        import exo_pin
+
+        # The worker must import the very modules this process has: this process's path, in
+        # its order, and not the working folder (-P), which may hold another exo_pin; the
+        # server also refuses to run if its exo_pin is not this one.
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(p or os.getcwd() for p in sys.path)}
+        command = [sys.executable, "-P", "-m", "exo_pin.report.figure_server"]
         try:
             self._dir = Path(tempfile.mkdtemp(prefix="exo-pin-figures-"))
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", "exo_pin.report.figure_server", str(self._dir)],
+                [*command, str(self._dir), str(Path(exo_pin.__file__).resolve())],
                 stdin=subprocess.PIPE,
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,  # its failures are redrawn here, and met here
+                env=env,
             )
         except OSError:
             self._proc = None  # no worker: everything is drawn here
