@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 
@@ -27,6 +28,13 @@ def dies_elsewhere(pid: int, side_in: float, path: Path) -> None:
     """Draws in process ``pid``; any other process it ends at once, as a crash would."""
     if os.getpid() != pid:
         os._exit(9)
+    square(side_in, path)
+
+
+def hangs_elsewhere(pid: int, side_in: float, path: Path) -> None:
+    """Draws in process ``pid``; any other process it keeps waiting, as a hung worker would."""
+    if os.getpid() != pid:
+        time.sleep(600)
     square(side_in, path)
 
 

@@ -160,6 +160,23 @@ def test_what_the_worker_fails_to_draw_is_drawn_here(draw, tmp_path, in_repo) ->
     assert REPORTS["w"] == expected
 
 
+def test_a_hung_worker_is_given_up_and_its_figures_drawn_here(
+    tmp_path, in_repo, monkeypatch
+) -> None:
+    monkeypatch.setattr(figure_worker, "TIMEOUT_S", 1.0)
+    jobs = [
+        FigureJob(f"f{i}.png", figure_jobs.hangs_elsewhere, (os.getpid(), 2.0 + i))
+        for i in range(2)
+    ]
+    with OutputFolder(tmp_path / "w", "test") as folder, FigureWorker(True) as worker:
+        proc = worker._proc
+        paths = worker.write(folder, jobs, remote=1)
+        assert worker._results == {} and proc is not None and proc.poll() is None
+    assert proc.returncode is not None  # killed on the way out
+    expected = _write(tmp_path / "h", jobs, enabled=False, remote=1)
+    assert {p.name: p.read_bytes() for p in paths} == expected
+
+
 def test_an_error_in_a_figure_reaches_the_run_as_without_worker(tmp_path, in_repo) -> None:
     jobs = [*_jobs(1), FigureJob("bad.png", figure_jobs.always_fails)]
     for enabled in (False, True):

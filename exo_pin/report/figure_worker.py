@@ -36,7 +36,8 @@ if TYPE_CHECKING:
 __all__ = ["ENV_SWITCH", "JOBS_FILE", "RESULTS_FILE", "TIMEOUT_S", "FigureJob", "FigureWorker"]
 
 ENV_SWITCH = "EXO_PIN_FIGURE_WORKER"
-TIMEOUT_S = 120.0
+TIMEOUT_S = 60.0
+"""How long the run waits for the worker after drawing its own figures [s]."""
 JOBS_FILE, RESULTS_FILE = "jobs.pickle", "results.pickle"
 """The worker's input and output in its folder (see :mod:`exo_pin.report.figure_server`)."""
 
