@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import threading
+from abc import ABC, abstractmethod
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -57,7 +58,7 @@ def draw_legend(node: Any, box: Box, png: bytes, transform: NDArray[np.float64])
     node.set_transform(m)
 
 
-class Playback:
+class Playback(ABC):
     """The shared half of a looping meshcat scene (see the module text).
 
     Class attributes: ``LEGEND_HEIGHT`` (the legend's height as a fraction of the motion's)
@@ -68,14 +69,17 @@ class Playback:
     LEGEND_GAP_M = 0.1
     spring_force_N: Any
 
+    @abstractmethod
     def draw(self, vis: meshcat.Visualizer) -> None:
-        raise NotImplementedError
+        """Send the scene's objects and its looping animation to ``vis``."""
 
+    @abstractmethod
     def _extent_xz(self) -> Box:
-        raise NotImplementedError
+        """The x-z box the motion sweeps, in the viewer's axes [m]."""
 
+    @abstractmethod
     def _seek_times_s(self) -> NDArray[np.float64]:
-        raise NotImplementedError
+        """The frames' times for the page's seek script [s], from 0."""
 
     def legend_box_m(self) -> Box | None:
         """The legend's x-z rectangle ``(lo, hi)`` in the viewer's axes [m] (None: no legend),
