@@ -2,7 +2,7 @@
 
 A run's figures cost more than its numbers: importing matplotlib takes about 0.3 s and each
 figure 0.1–0.2 s, against milliseconds for the torques. A :class:`FigureWorker` starts
-``python -m exo_pin.report.figure_server`` when the run begins, so matplotlib is imported in
+``python -P -m exo_pin.report.figure_server`` when the run begins, so matplotlib is imported in
 parallel with the run's own imports and computation; :meth:`FigureWorker.write` then hands it
 some of the figures (module-level drawing functions and picklable arguments, through a file)
 and draws the rest itself.
