@@ -267,6 +267,12 @@ def test_pin_state_into_a_model_with_extra_joints() -> None:
     assert vx[iv] == 0 and ax[iv] == 0 and np.all(Jx[iv] == 0)
     tau = Jx.T @ pin.rnea(ext, ext.createData(), qx, vx, ax)
     assert np.abs(tau - hm.inverse_dynamics(q, v, a)).max() < 1e-9
+    # over a trajectory at once, each row is the frame alone, to the bit (splines included)
+    Q, V, A = (rng.normal(0, 0.3, (40, hm.n)) for _ in range(3))
+    batch = hm.pin_states_into(ext, Q, V, A)
+    for i in range(40):
+        for whole, one in zip(batch, hm.pin_state_into(ext, Q[i], V[i], A[i]), strict=True):
+            np.testing.assert_array_equal(whole[i], one)
 
 
 # -- errors ------------------------------------------------------------------------------------

@@ -158,9 +158,23 @@ class HumanModel:
         The extra joints are left at their neutral configuration and zero velocity; J has
         ``model.nv`` rows.
         """
-        qh, vh, ah, Jh = self.pin_state(q, v, a)
-        qx, vx, ax = pin.neutral(model), np.zeros(model.nv), np.zeros(model.nv)
-        Jx = np.zeros((model.nv, self.n))
+        Q, V, A, J = self.pin_states_into(model, q, v, a)
+        return Q[0], V[0], A[0], J[0]
+
+    def pin_states_into(
+        self,
+        model: pin.Model,
+        Q: np.ndarray,
+        V: np.ndarray | None = None,
+        A: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`pin_states` over T frames for a model holding the human joints by name plus
+        extras (left neutral, at rest): ``(Q (T, nq), V (T, nv), A (T, nv), J (T, nv, n))``."""
+        Qh, Vh, Ah, Jh = self.pin_states(Q, V, A)
+        T = Qh.shape[0]
+        Qx = np.tile(pin.neutral(model), (T, 1))
+        Vx, Ax = np.zeros((T, model.nv)), np.zeros((T, model.nv))
+        Jx = np.zeros((T, model.nv, self.n))
         for jid in range(1, self.model.njoints):
             name = self.model.names[jid]
             if not model.existJointName(name):
@@ -173,10 +187,10 @@ class HumanModel:
                     f"joint '{name}' of '{model.name}' has nq, nv = "
                     f"{dst.nq}, {dst.nv}; expected {src.nq}, {src.nv}"
                 )
-            qx[dst.idx_q : dst.idx_q + dst.nq] = qh[src.idx_q : src.idx_q + src.nq]
+            Qx[:, dst.idx_q : dst.idx_q + dst.nq] = Qh[:, src.idx_q : src.idx_q + src.nq]
             sv, dv = slice(src.idx_v, src.idx_v + src.nv), slice(dst.idx_v, dst.idx_v + dst.nv)
-            vx[dv], ax[dv], Jx[dv] = vh[sv], ah[sv], Jh[sv]
-        return qx, vx, ax, Jx
+            Vx[:, dv], Ax[:, dv], Jx[:, dv] = Vh[:, sv], Ah[:, sv], Jh[:, sv]
+        return Qx, Vx, Ax, Jx
 
     # -- kinematics and dynamics ----------------------------------------------------------------
     def body_placements(self, q: np.ndarray) -> dict[str, pin.SE3]:

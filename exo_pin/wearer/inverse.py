@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from ..dynamics.spring import SpringLaw
 from ..human.osim import PointLoad
 from .device import WearerModel
-from .motion import WearerMotion
+from .motion import WearerMotion, cross3
 
 __all__ = ["WearerMoments", "external_forces", "wearer_moments"]
 
@@ -57,7 +57,7 @@ def external_forces(
     for load in loads:
         f = np.asarray(load.force, float)
         p = np.asarray(load.point, float)
-        m = np.asarray(load.torque, float) + np.cross(p, f)
+        m = np.asarray(load.torque, float) + cross3(p, f)
         j = model.frames[body_frame[load.body]].parentJoint
         fext[j] = fext[j] + data.oMi[j].actInv(pin.Force(f, m))
     return fext

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from ..errors import WearerError
 from ..human.osim import PointLoad
 from .device import WearerModel
-from .motion import WearerMotion
+from .motion import WearerMotion, cross3
 
 __all__ = ["AugmentedLoads", "added_wrench", "augment", "plate_reaction"]
 
@@ -81,11 +81,11 @@ def plate_reaction(
     """
     p = np.array(point, dtype=float)
     if abs(force[up]) <= 1e-9:
-        return p, np.asarray(moment - np.cross(p, force), dtype=float)
+        return p, np.asarray(moment - cross3(p, force), dtype=float)
     a, b = [k for k in range(3) if k != up]
     e = np.eye(3)
-    A = np.column_stack([np.cross(e[a], force), np.cross(e[b], force), e[up]])
-    sol = np.linalg.solve(A, moment - np.cross(p[up] * e[up], force))
+    A = np.column_stack([cross3(e[a], force), cross3(e[b], force), e[up]])
+    sol = np.linalg.solve(A, moment - cross3(p[up] * e[up], force))
     p[a], p[b] = sol[0], sol[1]
     return p, sol[2] * e[up]
 
@@ -132,7 +132,7 @@ def augment(
             s = fz / total
             f = np.asarray(ld.force, float)
             p = np.asarray(ld.point, float)
-            m = np.cross(p, f) + np.asarray(ld.torque, float)
+            m = cross3(p, f) + np.asarray(ld.torque, float)
             f2 = f + s * W_f
             m2 = m + s * W_m
             p2, t2 = plate_reaction(f2, m2, p, up)

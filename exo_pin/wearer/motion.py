@@ -14,6 +14,8 @@ assembled branch; ``beta`` points the rear link at the knee pin, ``beta1`` and `
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,6 +57,14 @@ class WearerMotion:
     residual_m: float
     constraint_jacobians: NDArray[np.float64]
     coupling: NDArray[np.float64]
+
+
+def cross3(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``a × b`` of two 3-vectors: ``np.cross``'s formula and result, without its overhead
+    (~20 µs a call, which dominated the per-frame loops)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def _plane(data: pin.Data, base: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -101,14 +111,19 @@ def _drift(wm: WearerModel, data: pin.Data, R: NDArray[np.float64]) -> NDArray[n
                 pin.getFrameVelocity(wm.model, data, f[a], _W).linear
                 - pin.getFrameVelocity(wm.model, data, f[b], _W).linear
             )
-            out.append((R.T @ (acc - 2.0 * np.cross(omega, vel)))[:2])
+            out.append((R.T @ (acc - 2.0 * cross3(omega, vel)))[:2])
     return np.concatenate(out) if out else np.zeros(0)
 
 
 def _close(
-    wm: WearerModel, data: pin.Data, q: NDArray[np.float64], when: str, stroke_check: bool
+    wm: WearerModel,
+    data: pin.Data,
+    q: NDArray[np.float64],
+    when: Callable[[], str],
+    stroke_check: bool,
 ) -> None:
-    """Fill the passive joints of ``q`` in place (closed form), frames updated."""
+    """Fill the passive joints of ``q`` in place (closed form), frames updated; ``when()``
+    says where in the motion (for an error only)."""
     pin.framesForwardKinematics(wm.model, data, q)
     R, _ = _plane(data, wm.base_frame)
     for side, leg in wm.legs.items():
@@ -123,7 +138,7 @@ def _close(
         A6 = circle_branch(u3[None, :], L4, L5)[0]
         if not np.all(np.isfinite(A6)):
             raise WearerError(
-                f"{when}: the rear chain of side {side} cannot close: the knee is "
+                f"{when()}: the rear chain of side {side} cannot close: the knee is "
                 f"{np.linalg.norm(u3) * 1000:.1f} mm from O, outside [|l4 - l5|, l4 + l5] = "
                 f"[{abs(L4 - L5) * 1000:.1f}, {(L4 + L5) * 1000:.1f}] mm",
                 hint="check the mount's O_m and the parameter file's l4, l5",
@@ -135,7 +150,7 @@ def _close(
         lo, hi = leg.lengths["l7"], leg.lengths["l6"] + leg.lengths["l7"]
         if stroke_check and not lo - 1e-12 <= L <= hi + 1e-12:
             raise WearerError(
-                f"{when}: the CS of side {side} cannot follow: it would need L = "
+                f"{when()}: the CS of side {side} cannot follow: it would need L = "
                 f"{L * 1000:.1f} mm, outside its stroke [{lo * 1000:.0f}, {hi * 1000:.0f}] mm",
                 hint="compute through it without the stroke check, or move the CS pin (a5_mm)",
                 options=("check_stroke",),
@@ -172,24 +187,24 @@ def follow(
     A = np.zeros((T, model.nv))
     nc = 4 * len(wm.legs)
     Cs = np.zeros((T, nc, model.nv))
-    Js = np.zeros((T, model.nv, len(hm.coordinates)))
     pas = wm.passive_idx
     act = np.setdiff1d(np.arange(model.nv), pas)
     worst = 0.0
     names = coordinate_names or tuple(c.name for c in hm.coordinates)
+
+    def when(i: int) -> str:
+        shown = ", ".join(
+            f"{n} = {np.degrees(x):.2f} deg" if abs(x) < 10 else f"{n} = {x:.4g}"
+            for n, x in zip(names, coords_q[i], strict=False)
+            if n in wm.mount.coordinates
+        )
+        return f"at t = {time_s[i]:.4f} s of {source} ({shown})"
+
+    Q0, V0, A0, Js = hm.pin_states_into(model, coords_q, coords_v, coords_a)
     for i in range(T):
-        q, v, a, J = hm.pin_state_into(model, coords_q[i], coords_v[i], coords_a[i])
-        Js[i] = J
-        q = np.array(q, dtype=float)
-        v = np.array(v, dtype=float)
-        a = np.array(a, dtype=float)
+        q, v, a = Q0[i].copy(), V0[i].copy(), A0[i].copy()
         if wm.legs:
-            shown = ", ".join(
-                f"{n} = {np.degrees(x):.2f} deg" if abs(x) < 10 else f"{n} = {x:.4g}"
-                for n, x in zip(names, coords_q[i], strict=False)
-                if n in wm.mount.coordinates
-            )
-            _close(wm, data, q, f"at t = {time_s[i]:.4f} s of {source} ({shown})", stroke_check)
+            _close(wm, data, q, functools.partial(when, i), stroke_check)
             R, _ = _plane(data, wm.base_frame)
             worst = max(worst, _residual(wm, data, R))
             pin.computeJointJacobians(model, data, q)
