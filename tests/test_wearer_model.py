@@ -262,6 +262,32 @@ def test_stroke_check_names_time(human, rng):
     follow(wm, t, q, v, a, source="walk.mot", stroke_check=False)
 
 
+@pytest.mark.parametrize(
+    ("knee_r_deg", "knee_l_deg", "expected"),
+    [
+        ([-30, -30, -30, -30, 10, 10], [-30, -30, 10, 10, 10, 10], (3, "l")),  # l leaves first
+        ([-30, -30, 10, 10, -30, 10], [-30, -30, -30, 10, 10, 10], (3, "r")),  # both at 3: r
+    ],
+)
+def test_the_stroke_error_names_the_first_frame_and_side_out(
+    human, rng, knee_r_deg, knee_l_deg, expected
+):
+    """All frames are closed at once: the error still names the earliest frame out of the
+    stroke, and at a tie the first side, as a frame-by-frame walk would."""
+    t, q, v, a = _motion(human, rng, T=6)
+    q[:, human.index("knee_angle_r")] = np.radians(knee_r_deg)
+    q[:, human.index("knee_angle_l")] = np.radians(knee_l_deg)
+    wm = build_wearer(human, load_mount(), load_params())
+    free = follow(wm, t, q, v, a, source="walk.mot", stroke_check=False)
+    lo, hi = (wm.legs["r"].lengths[k] for k in ("l7", "l6"))
+    out = {s: (L < lo - 1e-12) | (L > lo + hi + 1e-12) for s, L in free.cs_length_m.items()}
+    walk = [(i, s) for i in range(len(t)) for s in wm.legs if out[s][i]]
+    assert walk[0] == expected  # the scenario is what it says
+    i, side = expected
+    with pytest.raises(WearerError, match=rf"at t = {t[i]:.4f} s .*CS of side {side} cannot"):
+        follow(wm, t, q, v, a, source="walk.mot")
+
+
 def test_misfit_reported_with_parameter_lengths(human):
     wm = build_wearer(human, load_mount(), load_params(), fit_lengths=False)
     leg = wm.legs["r"]

@@ -77,28 +77,25 @@ def wearer_moments(
         loads: per frame, the ground loads (PointLoads in ground) applied to the wearer.
         spring: the CS spring law per side (``None``: no spring).
     """
-    hm = wm.human
     model = wm.model
     data = model.createData()
     T = len(motion.time_s)
-    n = len(hm.coordinates)
-    u = np.zeros((T, n))
-    pas = wm.passive_idx
-    lam_all = np.zeros((T, len(pas)))
-    F = {s: np.zeros(T) for s in wm.legs}
+    tau = np.empty((T, model.nv))
     for i in range(T):
         q, v, a = motion.q[i], motion.v[i], motion.a[i]
         pin.forwardKinematics(model, data, q)
-        fext = external_forces(model, data, hm.body_frame, loads[i])
-        tau = np.array(pin.rnea(model, data, q, v, a, fext))
-        if len(pas):
-            for s, leg in wm.legs.items():
-                if spring is not None and s in spring:
-                    F[s][i] = float(spring[s].force(q[leg.q_idx[3]]))
-                    tau[leg.v_idx[3]] -= F[s][i]
-            C = motion.constraint_jacobians[i]
-            lam = np.linalg.solve(C[:, pas].T, tau[pas])
-            tau = tau - C.T @ lam
-            lam_all[i] = lam
-        u[i] = motion.coupling[i].T @ tau
-    return WearerMoments(u=u, pin_forces=lam_all, spring_force_N=F)
+        fext = external_forces(model, data, wm.human.body_frame, loads[i])
+        tau[i] = pin.rnea(model, data, q, v, a, fext)
+    pas = wm.passive_idx
+    lam = np.zeros((T, len(pas)))
+    F = {s: np.zeros(T) for s in wm.legs}
+    if len(pas):
+        for s, leg in wm.legs.items():
+            if spring is not None and s in spring:
+                F[s] = np.asarray(spring[s].force(motion.q[:, leg.q_idx[3]]), dtype=float)
+                tau[:, leg.v_idx[3]] -= F[s]
+        C = motion.constraint_jacobians
+        lam = np.linalg.solve(np.transpose(C[:, :, pas], (0, 2, 1)), tau[:, pas, None])[..., 0]
+        tau -= np.einsum("tki,tk->ti", C, lam)
+    u = np.einsum("tij,ti->tj", motion.coupling, tau)  # Jᵀ·τ, frame by frame
+    return WearerMoments(u=u, pin_forces=lam, spring_force_N=F)

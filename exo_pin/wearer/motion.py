@@ -10,11 +10,14 @@ p_body``, ``γ_d`` its classical acceleration at ``a = 0`` and ``ω_b`` the trun
 The closure itself is closed form: ``A6`` on the circles ``(O, l4)`` and ``(A3, l5)``, on the
 assembled branch; ``beta`` points the rear link at the knee pin, ``beta1`` and ``L`` the CS at
 ``A5``. The residual from Pinocchio's frames is the self-check.
+
+The whole trajectory is processed at once: the coupling map of the wearer's coordinates, the
+closed form, and the velocity and acceleration solves are batched over the frames; only
+Pinocchio's kinematics (frames, Jacobians, drift) is called frame by frame (C++ calls).
 """
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -115,50 +118,63 @@ def _drift(wm: WearerModel, data: pin.Data, R: NDArray[np.float64]) -> NDArray[n
     return np.concatenate(out) if out else np.zeros(0)
 
 
-def _close(
+def _close_all(
     wm: WearerModel,
     data: pin.Data,
-    q: NDArray[np.float64],
-    when: Callable[[], str],
+    Q: NDArray[np.float64],
+    when: Callable[[int], str],
     stroke_check: bool,
-) -> None:
-    """Fill the passive joints of ``q`` in place (closed form), frames updated; ``when()``
-    says where in the motion (for an error only)."""
-    pin.framesForwardKinematics(wm.model, data, q)
-    R, _ = _plane(data, wm.base_frame)
-    for side, leg in wm.legs.items():
-        f = leg.frames
-        # O is the rear hip joint's origin
-        j_hip = wm.model.frames[f["knee_device"]].parentJoint
-        j_hip = wm.model.parents[j_hip]
-        O = np.asarray(data.oMi[j_hip].translation)
-        u3 = (R.T @ (data.oMf[f["knee_body"]].translation - O))[:2]
-        u5 = (R.T @ (data.oMf[f["cs_body"]].translation - O))[:2]
+) -> NDArray[np.float64]:
+    """Fill the passive joints of every frame of ``Q`` in place (closed form, all frames at
+    once); returns the device plane's axes ``R (T, 3, 3)``. ``when(i)`` says where frame ``i``
+    is in the motion (for an error only, which names the first failing frame and side)."""
+    model = wm.model
+    sides = list(wm.legs.items())
+    T, n = len(Q), len(sides)
+    hips = [model.parents[model.frames[leg.frames["knee_device"]].parentJoint] for _, leg in sides]
+    R = np.empty((T, 3, 3))
+    O, knee, cs = np.empty((T, n, 3)), np.empty((T, n, 3)), np.empty((T, n, 3))
+    for i in range(T):  # the human's pose: the passive joints do not move these frames
+        pin.framesForwardKinematics(model, data, Q[i])
+        R[i] = data.oMf[wm.base_frame].rotation
+        for k, (_, leg) in enumerate(sides):
+            O[i, k] = data.oMi[hips[k]].translation  # O: the rear hip joint's origin
+            knee[i, k] = data.oMf[leg.frames["knee_body"]].translation
+            cs[i, k] = data.oMf[leg.frames["cs_body"]].translation
+    failures: list[tuple[int, int, WearerError]] = []
+    for k, (side, leg) in enumerate(sides):
+        u3 = np.einsum("tji,tj->ti", R, knee[:, k] - O[:, k])[:, :2]
+        u5 = np.einsum("tji,tj->ti", R, cs[:, k] - O[:, k])[:, :2]
         L4, L5 = leg.lengths["l4"], leg.lengths["l5"]
-        A6 = circle_branch(u3[None, :], L4, L5)[0]
-        if not np.all(np.isfinite(A6)):
-            raise WearerError(
-                f"{when()}: the rear chain of side {side} cannot close: the knee is "
-                f"{np.linalg.norm(u3) * 1000:.1f} mm from O, outside [|l4 - l5|, l4 + l5] = "
+        A6 = circle_branch(u3, L4, L5)
+        open_ = ~np.all(np.isfinite(A6), axis=1)
+        r, c = u3 - A6, u5 - A6
+        L = np.hypot(c[:, 0], c[:, 1])
+        lo, hi = leg.lengths["l7"], leg.lengths["l6"] + leg.lengths["l7"]
+        out = ~open_ & stroke_check & ~((lo - 1e-12 <= L) & (L <= hi + 1e-12))
+        if open_.any():
+            i = int(np.argmax(open_))
+            failures.append((i, k, WearerError(
+                f"{when(i)}: the rear chain of side {side} cannot close: the knee is "
+                f"{np.linalg.norm(u3[i]) * 1000:.1f} mm from O, outside [|l4 - l5|, l4 + l5] = "
                 f"[{abs(L4 - L5) * 1000:.1f}, {(L4 + L5) * 1000:.1f}] mm",
                 hint="check the mount's O_m and the parameter file's l4, l5",
-            )
-        phi = float(np.arctan2(A6[1], A6[0]))
-        r = u3 - A6
-        c = u5 - A6
-        L = float(np.hypot(*c))
-        lo, hi = leg.lengths["l7"], leg.lengths["l6"] + leg.lengths["l7"]
-        if stroke_check and not lo - 1e-12 <= L <= hi + 1e-12:
-            raise WearerError(
-                f"{when()}: the CS of side {side} cannot follow: it would need L = "
-                f"{L * 1000:.1f} mm, outside its stroke [{lo * 1000:.0f}, {hi * 1000:.0f}] mm",
+            )))  # fmt: skip
+        if out.any():
+            i = int(np.argmax(out))
+            failures.append((i, k, WearerError(
+                f"{when(i)}: the CS of side {side} cannot follow: it would need L = "
+                f"{L[i] * 1000:.1f} mm, outside its stroke [{lo * 1000:.0f}, {hi * 1000:.0f}] mm",
                 hint="compute through it without the stroke check, or move the CS pin (a5_mm)",
                 options=("check_stroke",),
-            )
-        vals = (phi, float(np.arctan2(r[1], r[0])) - phi, float(np.arctan2(c[1], c[0])) - phi, L)
+            )))  # fmt: skip
+        phi = np.arctan2(A6[:, 1], A6[:, 0])
+        vals = (phi, np.arctan2(r[:, 1], r[:, 0]) - phi, np.arctan2(c[:, 1], c[:, 0]) - phi, L)
         for idx, val in zip(leg.q_idx, vals, strict=True):
-            q[idx] = val
-    pin.framesForwardKinematics(wm.model, data, q)
+            Q[:, idx] = val
+    if failures:  # the first frame in time, then the first side
+        raise min(failures, key=lambda f: (f[0], f[1]))[2]
+    return R
 
 
 def follow(
@@ -182,9 +198,6 @@ def follow(
     model = wm.model
     data = model.createData()
     T = len(time_s)
-    Q = np.zeros((T, model.nq))
-    V = np.zeros((T, model.nv))
-    A = np.zeros((T, model.nv))
     nc = 4 * len(wm.legs)
     Cs = np.zeros((T, nc, model.nv))
     pas = wm.passive_idx
@@ -200,22 +213,23 @@ def follow(
         )
         return f"at t = {time_s[i]:.4f} s of {source} ({shown})"
 
-    Q0, V0, A0, Js = hm.pin_states_into(model, coords_q, coords_v, coords_a)
-    for i in range(T):
-        q, v, a = Q0[i].copy(), V0[i].copy(), A0[i].copy()
-        if wm.legs:
-            _close(wm, data, q, functools.partial(when, i), stroke_check)
-            R, _ = _plane(data, wm.base_frame)
-            worst = max(worst, _residual(wm, data, R))
-            pin.computeJointJacobians(model, data, q)
-            C = _constraint_rows(wm, data, R)
-            Cp = C[:, pas]
-            v[pas] = -np.linalg.solve(Cp, C[:, act] @ v[act])
-            pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
-            gamma = _drift(wm, data, R)
-            a[pas] = -np.linalg.solve(Cp, C[:, act] @ a[act] + gamma)
-            Cs[i] = C
-        Q[i], V[i], A[i] = q, v, a
+    Q, V, A, Js = hm.pin_states_into(model, coords_q, coords_v, coords_a)
+    if wm.legs:
+        R = _close_all(wm, data, Q, when, stroke_check)
+        for i in range(T):
+            pin.framesForwardKinematics(model, data, Q[i])
+            worst = max(worst, _residual(wm, data, R[i]))
+            pin.computeJointJacobians(model, data, Q[i])
+            Cs[i] = _constraint_rows(wm, data, R[i])
+        Cp, Ca = Cs[:, :, pas], Cs[:, :, act]
+        V[:, pas] = -np.linalg.solve(Cp, np.einsum("tij,tj->ti", Ca, V[:, act])[..., None])[..., 0]
+        gamma = np.empty((T, nc))
+        zero = np.zeros(model.nv)
+        for i in range(T):
+            pin.forwardKinematics(model, data, Q[i], V[i], zero)
+            gamma[i] = _drift(wm, data, R[i])
+        rhs = np.einsum("tij,tj->ti", Ca, A[:, act]) + gamma
+        A[:, pas] = -np.linalg.solve(Cp, rhs[..., None])[..., 0]
     L = {s: Q[:, leg.q_idx[3]].copy() for s, leg in wm.legs.items()}
     Ld = {s: V[:, leg.v_idx[3]].copy() for s, leg in wm.legs.items()}
     return WearerMotion(
