@@ -12,7 +12,7 @@ from exo_pin.errors import MountError, ParameterError, WearerError
 from exo_pin.mechanism.params import load_params
 from exo_pin.wearer.device import build_wearer
 from exo_pin.wearer.inverse import wearer_moments
-from exo_pin.wearer.loads import added_wrench, augment
+from exo_pin.wearer.loads import added_wrench, augment, plate_reaction, plate_reactions
 from exo_pin.wearer.motion import follow
 from exo_pin.wearer.mount import load_mount
 from exo_pin.wearer.study import SpringSetting
@@ -286,6 +286,28 @@ def test_the_stroke_error_names_the_first_frame_and_side_out(
     i, side = expected
     with pytest.raises(WearerError, match=rf"at t = {t[i]:.4f} s .*CS of side {side} cannot"):
         follow(wm, t, q, v, a, source="walk.mot")
+
+
+@pytest.mark.parametrize("up", [1, 2])
+def test_plate_reactions_carry_the_wrench_on_the_plate(rng, up):
+    """The new centre of pressure stays on the plate's plane and, with the free moment about
+    the vertical, carries the moment exactly; all loads at once equal each alone."""
+    N = 50
+    F = rng.normal(0.0, 100.0, (N, 3))
+    F[:, up] += 600.0
+    M = rng.normal(0.0, 50.0, (N, 3))
+    P = rng.normal(0.0, 0.3, (N, 3))
+    F[7, up] = 0.0  # no vertical force: the point stays, the moment goes to the free moment
+    p2, t2 = plate_reactions(F, M, P, up)
+    np.testing.assert_array_equal(p2[:, up], P[:, up])
+    np.testing.assert_allclose(np.cross(p2, F) + t2, M, rtol=0, atol=1e-10)
+    others = [k for k in range(3) if k != up]
+    assert np.all(t2[np.arange(N) != 7][:, others] == 0.0)
+    np.testing.assert_array_equal(p2[7], P[7])
+    for i in range(N):
+        one = plate_reaction(F[i], M[i], P[i], up)
+        np.testing.assert_array_equal(one[0], p2[i])
+        np.testing.assert_array_equal(one[1], t2[i])
 
 
 def test_misfit_reported_with_parameter_lengths(human):

@@ -22,7 +22,7 @@ from ..human.osim import PointLoad
 from .device import WearerModel
 from .motion import WearerMotion, cross3
 
-__all__ = ["AugmentedLoads", "added_wrench", "augment", "plate_reaction"]
+__all__ = ["AugmentedLoads", "added_wrench", "augment", "plate_reaction", "plate_reactions"]
 
 CONTACT_N = 20.0
 """A foot carries a share of the added wrench when its measured vertical force exceeds this [N]."""
@@ -77,17 +77,31 @@ def plate_reaction(
 
     Solves ``moment = p × force + t·e_up`` for the two in-plane coordinates of ``p`` and the
     free moment ``t`` (a 3×3 linear system, regular when the vertical force is not zero). With no
-    vertical force the point stays and the free moment takes the whole remainder.
+    vertical force the point stays and the free moment takes the whole remainder. One load of
+    :func:`plate_reactions`.
     """
-    p = np.array(point, dtype=float)
-    if abs(force[up]) <= 1e-9:
-        return p, np.asarray(moment - cross3(p, force), dtype=float)
-    a, b = [k for k in range(3) if k != up]
-    e = np.eye(3)
-    A = np.column_stack([cross3(e[a], force), cross3(e[b], force), e[up]])
-    sol = np.linalg.solve(A, moment - cross3(p[up] * e[up], force))
-    p[a], p[b] = sol[0], sol[1]
-    return p, sol[2] * e[up]
+    p, t = plate_reactions(force[None], moment[None], point[None], up)
+    return p[0], t[0]
+
+
+def plate_reactions(
+    force: NDArray[np.float64], moment: NDArray[np.float64], point: NDArray[np.float64], up: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`plate_reaction` for ``N`` loads at once (arrays ``(N, 3)``)."""
+    F, M = np.asarray(force, float), np.asarray(moment, float)
+    P = np.array(point, dtype=float)
+    T = M - np.cross(P, F)  # where there is no vertical force
+    loaded = np.abs(F[:, up]) > 1e-9
+    if loaded.any():
+        a, b = [k for k in range(3) if k != up]
+        e = np.eye(3)
+        Fl = F[loaded]
+        A = np.stack([np.cross(e[a], Fl), np.cross(e[b], Fl), np.broadcast_to(e[up], Fl.shape)], -1)
+        rhs = M[loaded] - np.cross(P[loaded, up, None] * e[up], Fl)
+        sol = np.linalg.solve(A, rhs[..., None])[..., 0]
+        P[loaded, a], P[loaded, b] = sol[:, 0], sol[:, 1]
+        T[loaded] = sol[:, 2, None] * e[up]
+    return P, T
 
 
 def augment(
@@ -112,34 +126,36 @@ def augment(
     shift = {b: np.zeros(T) for b in bodies}
     new: list[list[PointLoad]] = []
     uncarried = []
+    carried: list[tuple[int, int, PointLoad, float]] = []  # (frame, index, load, share)
+    rows: list[tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]] = []
     for i, frame in enumerate(loads):
         vert = np.array(
             [max(float(np.asarray(ld.force)[up]), 0.0) if ld.body in feet else 0.0 for ld in frame]
         )
         vert[vert < CONTACT_N] = 0.0
         total = float(vert.sum())
-        W_f, W_m = wrench[i, :3], wrench[i, 3:]
+        new.append(list(frame))
         if total == 0.0:
             if np.any(wrench[i] != 0.0):
                 uncarried.append(i)
-            new.append(list(frame))
             continue
-        out = []
-        for ld, fz in zip(frame, vert, strict=True):
+        for j, (ld, fz) in enumerate(zip(frame, vert, strict=True)):
             if fz == 0.0:
-                out.append(ld)
                 continue
             s = fz / total
             f = np.asarray(ld.force, float)
             p = np.asarray(ld.point, float)
             m = cross3(p, f) + np.asarray(ld.torque, float)
-            f2 = f + s * W_f
-            m2 = m + s * W_m
-            p2, t2 = plate_reaction(f2, m2, p, up)
+            carried.append((i, j, ld, s))
+            rows.append((f + s * wrench[i, :3], m + s * wrench[i, 3:], p))
+    if rows:  # every carrying foot of every frame at once
+        f2, m2, p = (np.array(x) for x in zip(*rows, strict=True))
+        p2, t2 = plate_reactions(f2, m2, p, up)
+        shifts = np.linalg.norm(p2 - p, axis=1)
+        for k, (i, j, ld, s) in enumerate(carried):
             shares[ld.body][i] += s
-            shift[ld.body][i] = float(np.linalg.norm(p2 - p))
-            out.append(replace(ld, force=f2, point=p2, torque=t2))
-        new.append(out)
+            shift[ld.body][i] = float(shifts[k])
+            new[i][j] = replace(ld, force=f2[k], point=p2[k], torque=t2[k])
     if T and len(uncarried) == T:
         raise WearerError(
             "no foot is in contact with the ground at any frame: the device's weight cannot be "
