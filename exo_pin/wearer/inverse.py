@@ -9,6 +9,10 @@ where ``C`` is the in-plane pin Jacobian (:mod:`exo_pin.wearer.motion`), ``J`` t
 coupling Jacobian (``v_pin = J·v``) and ``τ_spring`` the CS force on its slide. Every human
 coordinate is actuated, the pelvis's included: its generalized forces are the residuals, as
 OpenSim reports them.
+
+All frames at once: ``rnea(q, v, a)`` by Pinocchio's ``rneaInParallel`` (one call), the ground
+loads' share ``Σ Jᵀ·w`` by :meth:`~exo_pin.dynamics.tree_batch.TreeBatch.joint_torques`, the
+pin reactions by one batched solve.
 """
 
 from __future__ import annotations
@@ -21,11 +25,12 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..dynamics.spring import SpringLaw
+from ..dynamics.tree_batch import TreeBatch, rnea_frames
 from ..human.osim import PointLoad
 from .device import WearerModel
-from .motion import WearerMotion, cross3
+from .motion import WearerMotion
 
-__all__ = ["WearerMoments", "external_forces", "wearer_moments"]
+__all__ = ["WearerMoments", "external_wrenches", "wearer_moments"]
 
 
 @dataclass(frozen=True)
@@ -44,23 +49,22 @@ class WearerMoments:
     spring_force_N: dict[str, NDArray[np.float64]]
 
 
-def external_forces(
-    model: pin.Model, data: pin.Data, body_frame: dict[str, int], loads: Sequence[PointLoad]
-) -> pin.StdVec_Force:
-    """Point loads (force, point and torque in ground) as per-joint forces in joint frames.
-
-    Needs ``data.oMi`` at the current configuration.
-    """
-    fext = pin.StdVec_Force()
-    for _ in range(model.njoints):
-        fext.append(pin.Force.Zero())
-    for load in loads:
-        f = np.asarray(load.force, float)
-        p = np.asarray(load.point, float)
-        m = np.asarray(load.torque, float) + cross3(p, f)
-        j = model.frames[body_frame[load.body]].parentJoint
-        fext[j] = fext[j] + data.oMi[j].actInv(pin.Force(f, m))
-    return fext
+def external_wrenches(
+    model: pin.Model, body_frame: dict[str, int], loads: Sequence[Sequence[PointLoad]]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Per frame, point loads (force, point and torque in ground) as the force and the moment
+    about the ground origin on each joint's body, ``(T, njoints, 3)`` each."""
+    F = np.zeros((len(loads), model.njoints, 3))
+    M = np.zeros_like(F)
+    joint = {b: int(model.frames[f].parentJoint) for b, f in body_frame.items()}
+    rows = [(i, joint[ld.body], ld) for i, frame in enumerate(loads) for ld in frame]
+    if rows:
+        at = (np.array([r[0] for r in rows]), np.array([r[1] for r in rows]))
+        f = np.array([r[2].force for r in rows], dtype=float)
+        p = np.array([r[2].point for r in rows], dtype=float)
+        np.add.at(F, at, f)
+        np.add.at(M, at, np.array([r[2].torque for r in rows], dtype=float) + np.cross(p, f))
+    return F, M
 
 
 def wearer_moments(
@@ -78,16 +82,13 @@ def wearer_moments(
         spring: the CS spring law per side (``None``: no spring).
     """
     model = wm.model
-    data = model.createData()
     T = len(motion.time_s)
-    tau = np.empty((T, model.nv))
-    for i in range(T):
-        q, v, a = motion.q[i], motion.v[i], motion.a[i]
-        pin.forwardKinematics(model, data, q)
-        fext = external_forces(model, data, wm.human.body_frame, loads[i])
-        tau[i] = pin.rnea(model, data, q, v, a, fext)
+    tb = TreeBatch(model)
+    tau = rnea_frames(model, motion.q, motion.v, motion.a) - tb.joint_torques(
+        tb.kinematics(motion.q), *external_wrenches(model, wm.human.body_frame, loads)
+    )
     pas = wm.passive_idx
-    lam = np.zeros((T, len(pas)))
+    lam: NDArray[np.float64] = np.zeros((T, len(pas)))
     F = {s: np.zeros(T) for s in wm.legs}
     if len(pas):
         for s, leg in wm.legs.items():
@@ -95,7 +96,8 @@ def wearer_moments(
                 F[s] = np.asarray(spring[s].force(motion.q[:, leg.q_idx[3]]), dtype=float)
                 tau[:, leg.v_idx[3]] -= F[s]
         C = motion.constraint_jacobians
-        lam = np.linalg.solve(np.transpose(C[:, :, pas], (0, 2, 1)), tau[:, pas, None])[..., 0]
+        Ct = np.transpose(C[:, :, pas], (0, 2, 1))
+        lam = np.asarray(np.linalg.solve(Ct, tau[:, pas, None])[..., 0], dtype=np.float64)
         tau -= np.einsum("tki,tk->ti", C, lam)
     u = np.einsum("tij,ti->tj", motion.coupling, tau)  # Jᵀ·τ, frame by frame
     return WearerMoments(u=u, pin_forces=lam, spring_force_N=F)

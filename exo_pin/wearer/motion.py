@@ -12,8 +12,9 @@ assembled branch; ``beta`` points the rear link at the knee pin, ``beta1`` and `
 ``A5``. The residual from Pinocchio's frames is the self-check.
 
 The whole trajectory is processed at once: the coupling map of the wearer's coordinates, the
-closed form, and the velocity and acceleration solves are batched over the frames; only
-Pinocchio's kinematics (frames, Jacobians, drift) is called frame by frame (C++ calls).
+kinematics of the combined tree (:class:`~exo_pin.dynamics.tree_batch.TreeBatch`: frames,
+Jacobians, velocities, the drift), the closed form and the velocity and acceleration solves are
+NumPy arrays over the frames.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from ..dynamics.tree_batch import TreeBatch, TreeKinematics
 from ..errors import WearerError
 from .device import WearerModel, circle_branch
 
@@ -70,57 +72,56 @@ def cross3(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64
     )
 
 
-def _plane(data: pin.Data, base: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    oMb = data.oMf[base]
-    return np.asarray(oMb.rotation), np.asarray(oMb.translation)
+_PINS = (("knee_device", "knee_body"), ("cs_device", "cs_body"))
+
+
+def _in_plane(R: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``Pᵀ·Rᵀ·x`` over the frames: ``x (T, 3, ...)`` in the device plane, ``(T, 2, ...)``."""
+    return np.einsum("tji,tj...->ti...", R, x)[:, :2]
 
 
 def _constraint_rows(
-    wm: WearerModel, data: pin.Data, R: NDArray[np.float64]
+    wm: WearerModel, tb: TreeBatch, kin: TreeKinematics, R: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """``C`` at the current configuration (joint Jacobians computed)."""
-    rows = []
-    for leg in wm.legs.values():
-        f = leg.frames
-        for a, b in (("knee_device", "knee_body"), ("cs_device", "cs_body")):
-            Ja = pin.getFrameJacobian(wm.model, data, f[a], _W)[:3]
-            Jb = pin.getFrameJacobian(wm.model, data, f[b], _W)[:3]
-            rows.append((R.T @ (Ja - Jb))[:2])
-    return np.vstack(rows) if rows else np.zeros((0, wm.model.nv))
+    """``C (T, 4·sides, nv)`` at the states of ``kin``."""
+    rows = [
+        _in_plane(R, tb.frame_jacobian(kin, leg.frames[a]) - tb.frame_jacobian(kin, leg.frames[b]))
+        for leg in wm.legs.values()
+        for a, b in _PINS
+    ]
+    return np.concatenate(rows, axis=1)
 
 
-def _residual(wm: WearerModel, data: pin.Data, R: NDArray[np.float64]) -> float:
-    worst = 0.0
-    for leg in wm.legs.values():
-        f = leg.frames
-        for a, b in (("knee_device", "knee_body"), ("cs_device", "cs_body")):
-            d = data.oMf[f[a]].translation - data.oMf[f[b]].translation
-            worst = max(worst, float(np.max(np.abs((R.T @ d)[:2]))))
-    return worst
+def _residual(wm: WearerModel, tb: TreeBatch, kin: TreeKinematics, R: NDArray[np.float64]) -> float:
+    """The largest in-plane pin gap over the frames [m]."""
+    gaps = [
+        _in_plane(
+            R,
+            tb.frame_placements(kin, leg.frames[a])[1] - tb.frame_placements(kin, leg.frames[b])[1],
+        )
+        for leg in wm.legs.values()
+        for a, b in _PINS
+    ]
+    return float(np.max(np.abs(np.concatenate(gaps, axis=1))))
 
 
-def _drift(wm: WearerModel, data: pin.Data, R: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``c̈`` at zero acceleration (forward kinematics at ``(q, v, 0)`` computed)."""
-    omega = np.asarray(pin.getFrameVelocity(wm.model, data, wm.base_frame, _W).angular)
+def _drift(
+    wm: WearerModel, tb: TreeBatch, kin: TreeKinematics, R: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """``c̈`` at zero acceleration (``kin`` made at ``(q, v, 0)``), ``(T, 4·sides)``."""
+    omega = tb.frame_motion(kin, wm.base_frame)[0]
     out = []
     for leg in wm.legs.values():
-        f = leg.frames
-        for a, b in (("knee_device", "knee_body"), ("cs_device", "cs_body")):
-            acc = (
-                pin.getFrameClassicalAcceleration(wm.model, data, f[a], _W).linear
-                - pin.getFrameClassicalAcceleration(wm.model, data, f[b], _W).linear
-            )
-            vel = (
-                pin.getFrameVelocity(wm.model, data, f[a], _W).linear
-                - pin.getFrameVelocity(wm.model, data, f[b], _W).linear
-            )
-            out.append((R.T @ (acc - 2.0 * cross3(omega, vel)))[:2])
-    return np.concatenate(out) if out else np.zeros(0)
+        for a, b in _PINS:
+            _, va, aa = tb.frame_motion(kin, leg.frames[a])
+            _, vb, ab = tb.frame_motion(kin, leg.frames[b])
+            out.append(_in_plane(R, (aa - ab) - 2.0 * np.cross(omega, va - vb)))
+    return np.concatenate(out, axis=1)
 
 
 def _close_all(
     wm: WearerModel,
-    data: pin.Data,
+    tb: TreeBatch,
     Q: NDArray[np.float64],
     when: Callable[[int], str],
     stroke_check: bool,
@@ -130,21 +131,14 @@ def _close_all(
     is in the motion (for an error only, which names the first failing frame and side)."""
     model = wm.model
     sides = list(wm.legs.items())
-    T, n = len(Q), len(sides)
-    hips = [model.parents[model.frames[leg.frames["knee_device"]].parentJoint] for _, leg in sides]
-    R = np.empty((T, 3, 3))
-    O, knee, cs = np.empty((T, n, 3)), np.empty((T, n, 3)), np.empty((T, n, 3))
-    for i in range(T):  # the human's pose: the passive joints do not move these frames
-        pin.framesForwardKinematics(model, data, Q[i])
-        R[i] = data.oMf[wm.base_frame].rotation
-        for k, (_, leg) in enumerate(sides):
-            O[i, k] = data.oMi[hips[k]].translation  # O: the rear hip joint's origin
-            knee[i, k] = data.oMf[leg.frames["knee_body"]].translation
-            cs[i, k] = data.oMf[leg.frames["cs_body"]].translation
+    kin = tb.kinematics(Q)  # the human's pose: the passive joints do not move these frames
+    R = tb.frame_placements(kin, wm.base_frame)[0]
     failures: list[tuple[int, int, WearerError]] = []
     for k, (side, leg) in enumerate(sides):
-        u3 = np.einsum("tji,tj->ti", R, knee[:, k] - O[:, k])[:, :2]
-        u5 = np.einsum("tji,tj->ti", R, cs[:, k] - O[:, k])[:, :2]
+        hip = model.parents[model.frames[leg.frames["knee_device"]].parentJoint]
+        O = kin.p[:, hip]  # O: the rear hip joint's origin
+        u3 = _in_plane(R, tb.frame_placements(kin, leg.frames["knee_body"])[1] - O)
+        u5 = _in_plane(R, tb.frame_placements(kin, leg.frames["cs_body"])[1] - O)
         L4, L5 = leg.lengths["l4"], leg.lengths["l5"]
         A6 = circle_branch(u3, L4, L5)
         open_ = ~np.all(np.isfinite(A6), axis=1)
@@ -196,7 +190,6 @@ def follow(
     """
     hm = wm.human
     model = wm.model
-    data = model.createData()
     T = len(time_s)
     nc = 4 * len(wm.legs)
     Cs = np.zeros((T, nc, model.nv))
@@ -215,19 +208,14 @@ def follow(
 
     Q, V, A, Js = hm.pin_states_into(model, coords_q, coords_v, coords_a)
     if wm.legs:
-        R = _close_all(wm, data, Q, when, stroke_check)
-        for i in range(T):
-            pin.framesForwardKinematics(model, data, Q[i])
-            worst = max(worst, _residual(wm, data, R[i]))
-            pin.computeJointJacobians(model, data, Q[i])
-            Cs[i] = _constraint_rows(wm, data, R[i])
+        tb = TreeBatch(model)
+        R = _close_all(wm, tb, Q, when, stroke_check)
+        kin = tb.kinematics(Q)
+        worst = _residual(wm, tb, kin, R)
+        Cs = _constraint_rows(wm, tb, kin, R)
         Cp, Ca = Cs[:, :, pas], Cs[:, :, act]
         V[:, pas] = -np.linalg.solve(Cp, np.einsum("tij,tj->ti", Ca, V[:, act])[..., None])[..., 0]
-        gamma = np.empty((T, nc))
-        zero = np.zeros(model.nv)
-        for i in range(T):
-            pin.forwardKinematics(model, data, Q[i], V[i], zero)
-            gamma[i] = _drift(wm, data, R[i])
+        gamma = _drift(wm, tb, tb.motion(kin, V), R)
         rhs = np.einsum("tij,tj->ti", Ca, A[:, act]) + gamma
         A[:, pas] = -np.linalg.solve(Cp, rhs[..., None])[..., 0]
     L = {s: Q[:, leg.q_idx[3]].copy() for s, leg in wm.legs.items()}
