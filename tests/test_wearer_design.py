@@ -176,3 +176,35 @@ def test_cli_writes_the_record(trial, tmp_path, capsys):
     assert abs(rec["ipopt"]["relative_difference"]) <= 1e-6
     assert "F0_max" in rec["on_bounds"]
     assert "wrote" in capsys.readouterr().out
+
+
+def _slsqp_minimum(A, y, C, d, start) -> float:
+    """min |y + A·z|² on C·z ≤ d by SciPy's SLSQP (an independent, iterative route)."""
+    from scipy.optimize import minimize
+
+    res = minimize(
+        lambda x: float((y + A @ x) @ (y + A @ x)), start, method="SLSQP",
+        jac=lambda x: 2 * A.T @ (y + A @ x),
+        constraints=[{"type": "ineq", "fun": lambda x: d - C @ x, "jac": lambda x: -C}],
+        options={"ftol": 1e-14, "maxiter": 500},
+    )  # fmt: skip
+    return float(res.fun)
+
+
+def test_the_two_variable_qp_is_the_minimum_on_its_polygon(rng):
+    """``_qp2`` (every candidate in closed form) against SLSQP on random convex pieces: never
+    worse, equal to the solver's tolerance; an empty polygon gives None."""
+    from exo_pin.wearer.spring_design import _Piece, _qp2
+
+    for trial_no in range(40):
+        A = rng.normal(size=(60, 2)) * [3.0, 0.01]
+        y = rng.normal(0.0, 20.0, 60)
+        z_in = rng.uniform(-5.0, 5.0, 2) * [1.0, 100.0]
+        C = np.vstack([[[-1, 0], [1, 0], [0, -1], [0, 1]], rng.normal(size=(3, 2))])
+        d = C @ z_in + rng.uniform(0.5, 30.0, len(C))
+        z = _qp2(_Piece(A, y, C, d))
+        assert z is not None and np.all(C @ z <= d + 1e-7)
+        value, ref = float((y + A @ z) @ (y + A @ z)), _slsqp_minimum(A, y, C, d, z_in)
+        assert ref * (1 - 1e-6) - 1e-6 <= value <= ref * (1 + 1e-9) + 1e-9, trial_no
+    empty = _Piece(A, y, np.array([[1.0, 0.0], [-1.0, 0.0]]), np.array([-1.0, -1.0]))
+    assert _qp2(empty) is None

@@ -244,41 +244,41 @@ def _pieces(p: WearerDesignProblem) -> list[_Piece]:
     return out
 
 
-def _feasible(C: NDArray[np.float64], d: NDArray[np.float64], z: NDArray[np.float64]) -> bool:
-    return bool(np.all(C @ z <= d + 1e-9 * (1.0 + np.abs(d))))
-
-
 def _qp2(piece: _Piece) -> NDArray[np.float64] | None:
     """The exact minimiser of ``|y + A·z|²`` on the polygon ``C·z ≤ d`` (None if empty).
 
     A convex quadratic in two variables attains its minimum on a bounded polygon at the
     unconstrained minimiser, at the minimiser along an edge's line, or at a vertex: every
-    candidate is computed in closed form, the best feasible one returned.
+    candidate is computed in closed form (all at once), the best feasible one returned (the
+    first in that order at a tie).
     """
     A, y, C, d = piece.A, piece.y, piece.C, piece.d
     H, g = A.T @ A, -A.T @ y
-    cands: list[NDArray[np.float64]] = []
+    cands = []
     if abs(np.linalg.det(H)) > 1e-14 * max(1.0, float(np.trace(H))) ** 2:
-        cands.append(np.asarray(np.linalg.solve(H, g), dtype=float))
-    for i in range(len(d)):
-        n_ = C[i]
-        t = np.array([-n_[1], n_[0]])
-        z0 = n_ * d[i] / (n_ @ n_)
-        den = t @ H @ t
-        if den > 0:
-            cands.append(z0 + t * ((t @ (g - H @ z0)) / den))
-    for i, j in itertools.combinations(range(len(d)), 2):
-        M = C[[i, j]]
-        if abs(np.linalg.det(M)) > 1e-12 * float(np.sum(M * M)):
-            cands.append(np.asarray(np.linalg.solve(M, d[[i, j]]), dtype=float))
-    best, best_val = None, math.inf
-    for z in cands:
-        if _feasible(C, d, z):
-            r = y + A @ z
-            val = float(r @ r)
-            if val < best_val:
-                best, best_val = z, val
-    return best
+        cands.append(np.linalg.solve(H, g)[None])
+    T = np.stack([-C[:, 1], C[:, 0]], axis=1)  # each edge's direction
+    z0 = C * (d / np.einsum("ij,ij->i", C, C))[:, None]
+    den = np.einsum("ij,jk,ik->i", T, H, T)
+    on = den > 0
+    if on.any():
+        step = np.einsum("ij,ij->i", T[on], g - z0[on] @ H.T) / den[on]
+        cands.append(z0[on] + T[on] * step[:, None])
+    pairs = np.array(list(itertools.combinations(range(len(d)), 2)), dtype=np.intp)
+    if len(pairs):
+        M = C[pairs]
+        regular = np.abs(np.linalg.det(M)) > 1e-12 * np.einsum("pij,pij->p", M, M)
+        if regular.any():
+            cands.append(np.linalg.solve(M[regular], d[pairs[regular]][..., None])[..., 0])
+    if not cands:
+        return None
+    Z = np.concatenate(cands)
+    feasible = np.all(Z @ C.T <= d + 1e-9 * (1.0 + np.abs(d)), axis=1)
+    if not feasible.any():
+        return None
+    R = y[:, None] + A @ Z.T
+    vals = np.where(feasible, np.einsum("nk,nk->k", R, R), np.inf)
+    return np.asarray(Z[int(np.argmin(vals))], dtype=float)
 
 
 def _lp(piece: _Piece, objective: str, p: WearerDesignProblem) -> NDArray[np.float64] | None:
