@@ -121,6 +121,29 @@ def test_reduction_massless_device_no_spring_equals_the_wearer(human, rng):
     assert np.abs(u - ref).max() <= 1e-9
 
 
+def test_the_spring_response_is_the_slope_of_the_moments(human, rng):
+    """Moments with a unit CS force on one side minus the moments without spring (two full
+    inverse-dynamics runs) equal the slope computed through the pins alone, and with a real
+    spring the moments are the base plus F·slope."""
+    from exo_pin.dynamics.spring import SpringLaw
+    from exo_pin.wearer.inverse import spring_response
+
+    t, q, v, a = _motion(human, rng)
+    loads = _foot_loads(human, t, rng)
+    wm = build_wearer(human, load_mount(), load_params(), load_kg=20.0)
+    m = follow(wm, t, q, v, a, stroke_check=False)
+    aug = augment(wm, loads, added_wrench(wm, m))
+    base = wearer_moments(wm, m, aug.loads).u
+    slope = spring_response(wm, m)
+    for s, leg in wm.legs.items():
+        unit = wearer_moments(wm, m, aug.loads, {s: SpringLaw(0.0, 1.0, leg.L_ref_m, False)}).u
+        np.testing.assert_allclose(unit - base, slope[s], rtol=0, atol=1e-9 * np.abs(base).max())
+    springs = {s: SpringLaw(3000.0, 40.0, leg.L_ref_m, False) for s, leg in wm.legs.items()}
+    full = wearer_moments(wm, m, aug.loads, springs)
+    affine = base + sum(full.spring_force_N[s][:, None] * slope[s] for s in wm.legs)
+    np.testing.assert_allclose(full.u, affine, rtol=0, atol=1e-9 * np.abs(base).max())
+
+
 def test_loops_close_and_velocities_match_finite_differences(human, rng):
     t, q, v, a = _motion(human, rng, T=400)
     wm = build_wearer(human, load_mount(), load_params())

@@ -30,7 +30,7 @@ from ..human.osim import PointLoad
 from .device import WearerModel
 from .motion import WearerMotion
 
-__all__ = ["WearerMoments", "external_wrenches", "wearer_moments"]
+__all__ = ["WearerMoments", "external_wrenches", "spring_response", "wearer_moments"]
 
 
 @dataclass(frozen=True)
@@ -95,9 +95,29 @@ def wearer_moments(
             if spring is not None and s in spring:
                 F[s] = np.asarray(spring[s].force(motion.q[:, leg.q_idx[3]]), dtype=float)
                 tau[:, leg.v_idx[3]] -= F[s]
-        C = motion.constraint_jacobians
-        Ct = np.transpose(C[:, :, pas], (0, 2, 1))
-        lam = np.asarray(np.linalg.solve(Ct, tau[:, pas, None])[..., 0], dtype=np.float64)
-        tau -= np.einsum("tki,tk->ti", C, lam)
+        tau, lam = _through_the_pins(wm, motion, tau)
     u = np.einsum("tij,ti->tj", motion.coupling, tau)  # Jᵀ·τ, frame by frame
     return WearerMoments(u=u, pin_forces=lam, spring_force_N=F)
+
+
+def _through_the_pins(
+    wm: WearerModel, motion: WearerMotion, tau: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``τ − Cᵀ·λ`` with the pin reactions ``λ`` that hold the passive rows, and ``λ``."""
+    pas = wm.passive_idx
+    C = motion.constraint_jacobians
+    Ct = np.transpose(C[:, :, pas], (0, 2, 1))
+    lam = np.asarray(np.linalg.solve(Ct, tau[:, pas, None])[..., 0], dtype=np.float64)
+    return tau - np.einsum("tki,tk->ti", C, lam), lam
+
+
+def spring_response(wm: WearerModel, motion: WearerMotion) -> dict[str, NDArray[np.float64]]:
+    """Per side, the change of the wearer's generalized forces per newton of CS force on that
+    side, ``(T, n)``: :func:`wearer_moments` is affine in the spring forces, and this is its
+    slope (no inverse dynamics needed: the unit force on the slide, through the pins)."""
+    out = {}
+    for s, leg in wm.legs.items():
+        tau = np.zeros((len(motion.time_s), wm.model.nv))
+        tau[:, leg.v_idx[3]] = -1.0
+        out[s] = np.einsum("tij,ti->tj", motion.coupling, _through_the_pins(wm, motion, tau)[0])
+    return out

@@ -5,8 +5,8 @@ For fixed geometry (the CS pin ``a5``) the wearer's moments are
     u(t) = u_b(t) + Σ_s F_s(t)·g_s(t),       F_s = F0 + k·x_s(t),   x_s = L_ref,s − L_s(t),
 
 with ``u_b`` the moments of the device without spring and ``g_s`` the moment change per newton of
-side ``s``'s spring force (``wearer_moments`` with the unit law ``SpringLaw(0, 1, L_ref)`` minus
-``u_b``). The objectives over the trial's frames and the chosen coordinates:
+side ``s``'s spring force (:func:`~exo_pin.wearer.inverse.spring_response`, which equals
+``wearer_moments`` with the unit law ``SpringLaw(0, 1, L_ref)`` minus ``u_b``). The objectives over the trial's frames and the chosen coordinates:
 
 - ``rms``  = sqrt(mean over frames and coordinates of u²) [N·m];
 - ``peak`` = max |u| [N·m];
@@ -34,11 +34,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..design.fixed_geometry import DesignBounds
-from ..dynamics.spring import SpringLaw
 from ..errors import ParameterError
 from ..human.osim import PointLoad
 from .device import WearerModel
-from .inverse import wearer_moments
+from .inverse import spring_response, wearer_moments
 from .motion import WearerMotion
 
 __all__ = [
@@ -152,7 +151,8 @@ def design_problem(
     *,
     compression_only: bool = True,
 ) -> WearerDesignProblem:
-    """Collect ``u_b``, ``g_s`` and ``x_s`` from three runs of :func:`wearer_moments`.
+    """Collect ``u_b`` (:func:`wearer_moments` without spring), ``g_s`` (its slope per newton of
+    CS force, :func:`spring_response`) and ``x_s``.
 
     Args:
         wm, motion: the combined model and its motion (closed along the frames).
@@ -169,9 +169,9 @@ def design_problem(
     g, x = [], []
     lo_s, hi_s = wm.params.stroke_m
     ok = True
+    slope = spring_response(wm, motion)
     for s, leg in wm.legs.items():
-        unit = {s: SpringLaw(0.0, 1.0, leg.L_ref_m, False)}
-        g.append(wearer_moments(wm, motion, loads, unit).u[:, cols] - base[:, cols])
+        g.append(slope[s][:, cols])
         L = motion.q[:, leg.q_idx[3]]
         x.append(leg.L_ref_m - L)
         ok = ok and bool(np.all((L >= lo_s - 1e-12) & (L <= hi_s + 1e-12)))
