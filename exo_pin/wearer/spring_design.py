@@ -6,7 +6,8 @@ For fixed geometry (the CS pin ``a5``) the wearer's moments are
 
 with ``u_b`` the moments of the device without spring and ``g_s`` the moment change per newton of
 side ``s``'s spring force (:func:`~exo_pin.wearer.inverse.spring_response`, which equals
-``wearer_moments`` with the unit law ``SpringLaw(0, 1, L_ref)`` minus ``u_b``). The objectives over the trial's frames and the chosen coordinates:
+``wearer_moments`` with the unit law ``SpringLaw(0, 1, L_ref)`` minus ``u_b``). The objectives
+over the trial's frames and the chosen coordinates:
 
 - ``rms``  = sqrt(mean over frames and coordinates of u²) [N·m];
 - ``peak`` = max |u| [N·m];
