@@ -8,6 +8,8 @@ inside ``run`` so that ``exo-pin --help`` is instant.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
 from collections.abc import Sequence
 
@@ -71,10 +73,23 @@ def console_main() -> int:
     interpreter's final cyclic garbage collections (``gc.freeze``): matplotlib's and
     Pinocchio's object graphs cost about 0.1 s there. Reference counting still frees them and
     ``atexit`` handlers still run. Not done by :func:`main`, which tests call in-process.
+
+    After Ctrl-C the process ends without the interpreter's finalization at all: a run
+    interrupted while drawing crashed there in 1–3 % of the runs ("Fatal Python error:
+    PyThreadState_Get ... finalizing", or death by SIGINT; Python 3.11, Pinocchio 4.1,
+    matplotlib 3.11), after its message and with its files complete.
+    ``tests/test_reliability.py::test_an_interrupted_run_always_ends_with_130`` repeats it.
     """
     import gc
 
+    from ._guard import INTERRUPTED_EXIT
+
     code = main()
+    if code == INTERRUPTED_EXIT:
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(OSError, ValueError):
+                stream.flush()
+        os._exit(code)
     gc.freeze()
     return code
 
