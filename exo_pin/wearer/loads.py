@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from ..errors import WearerError
 from ..human.osim import PointLoad
 from .device import WearerModel
-from .motion import WearerMotion, cross3
+from .motion import WearerMotion
 
 __all__ = ["AugmentedLoads", "added_wrench", "augment", "plate_reaction", "plate_reactions"]
 
@@ -46,6 +46,14 @@ class AugmentedLoads:
     shares: dict[str, NDArray[np.float64]]
     cop_shift_m: dict[str, NDArray[np.float64]]
     uncarried: NDArray[np.intp]
+
+
+def _cross3(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``a × b`` of two 3-vectors: ``np.cross``'s formula and result, without its overhead
+    (~20 µs a call, which dominates a loop over loads)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def added_wrench(wm: WearerModel, motion: WearerMotion) -> NDArray[np.float64]:
@@ -145,7 +153,7 @@ def augment(
             s = fz / total
             f = np.asarray(ld.force, float)
             p = np.asarray(ld.point, float)
-            m = cross3(p, f) + np.asarray(ld.torque, float)
+            m = _cross3(p, f) + np.asarray(ld.torque, float)
             carried.append((i, j, ld, s))
             rows.append((f + s * wrench[i, :3], m + s * wrench[i, 3:], p))
     if rows:  # every carrying foot of every frame at once

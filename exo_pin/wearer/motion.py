@@ -23,7 +23,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..dynamics.tree_batch import TreeBatch, TreeKinematics
@@ -31,8 +30,6 @@ from ..errors import WearerError
 from .device import WearerModel, circle_branch
 
 __all__ = ["WearerMotion", "follow"]
-
-_W = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 @dataclass(frozen=True)
@@ -62,14 +59,6 @@ class WearerMotion:
     residual_m: float
     constraint_jacobians: NDArray[np.float64]
     coupling: NDArray[np.float64]
-
-
-def cross3(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``a × b`` of two 3-vectors: ``np.cross``'s formula and result, without its overhead
-    (~20 µs a call, which dominated the per-frame loops)."""
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
 
 
 _PINS = (("knee_device", "knee_body"), ("cs_device", "cs_body"))
