@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
+from typing import Any
 
 from ._outputs import add_output_options
 
@@ -85,6 +87,32 @@ def interrupted(out: str) -> int:
     return 130
 
 
+def run_and_report(
+    args: argparse.Namespace,
+    compute: Callable[[Any], Any],
+    describe: Callable[[Any], list[str]],
+) -> int:
+    """Run ``compute(folder)`` (a sweep into the output folder) and print ``describe(result)``,
+    the best designs and the files written; after Ctrl-C, what is on disk and how to go on."""
+    import time
+
+    from ._outputs import output_folder
+
+    t0 = time.perf_counter()
+    try:
+        with output_folder(args, args.out) as folder:
+            res = compute(folder)
+    except KeyboardInterrupt:
+        return interrupted(args.out)
+    for line in describe(res):
+        print(line)
+    print_best(res.best)
+    for written in folder.written:
+        print(f"wrote {written.path}")
+    print(f"done in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
 def print_best(best: dict) -> None:
     """The feasible count, the best designs by mean and by worst case, the study's geometry."""
     b = best
@@ -108,14 +136,11 @@ def print_best(best: dict) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import time
-
     from ..errors import ExoPinError
     from ..mechanism.params import DEFAULT_PARAMS_PATH, load_params
     from ..sweep.gaits import load_sweep_gaits
     from ..sweep.run import run_sweep
     from ..sweep.space import SweepSpecError, grid_space, lhs_space
-    from ._outputs import output_folder
 
     if args.wearer is None and (args.load_kg is not None or args.mount is not None):
         raise ExoPinError("--load-kg and --mount go with --wearer SETUP.xml (the wearer model)")
@@ -139,22 +164,23 @@ def run(args: argparse.Namespace) -> int:
     gaits = load_sweep_gaits(list(args.gaits or ["default-variants"]), args.samples, side=args.side)
     workers, place = where(args)
     print(f"sweep: {len(space)} designs ({space.spec}) × {len(gaits)} gaits, {place}", flush=True)
-    t0 = time.perf_counter()
-    try:
-        with output_folder(args, args.out) as folder:
-            res = run_sweep(
-                space, base, gaits, args.out, scheduler=args.scheduler, workers=workers,
-                serial=args.serial, resume=args.resume, chunk_size=args.chunk_size,
-                progress=not args.no_progress, folder=folder,
-            )  # fmt: skip
-    except KeyboardInterrupt:
-        return interrupted(args.out)
-    print(
-        f"{res.n_chunks} chunks of {res.chunk_size} designs, {res.computed_chunks} computed now "
-        f"in {res.compute_s:.1f} s ({res.designs_per_s:.1f} designs/s)"
+    return run_and_report(
+        args,
+        lambda folder: run_sweep(
+            space,
+            base,
+            gaits,
+            args.out,
+            scheduler=args.scheduler,
+            workers=workers,
+            serial=args.serial,
+            resume=args.resume,
+            chunk_size=args.chunk_size,
+            progress=not args.no_progress,
+            folder=folder,
+        ),  # fmt: skip
+        lambda res: [
+            f"{res.n_chunks} chunks of {res.chunk_size} designs, {res.computed_chunks} computed "
+            f"now in {res.compute_s:.1f} s ({res.designs_per_s:.1f} designs/s)"
+        ],
     )
-    print_best(res.best)
-    for written in folder.written:
-        print(f"wrote {written.path}")
-    print(f"done in {time.perf_counter() - t0:.1f} s")
-    return 0

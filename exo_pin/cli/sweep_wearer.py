@@ -4,11 +4,9 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
-import time
 from typing import Any
 
-from .sweep import interrupted, print_best, where
+from .sweep import run_and_report, where
 
 
 def _loads(text: str | None, mount: Any) -> tuple[float, ...]:
@@ -45,7 +43,6 @@ def run_wearer(args: argparse.Namespace, space: Any) -> int:
     from ..sweep.wearer_eval import WearerSetting, run_wearer_sweep, sweep_trial
     from ..wearer.mount import load_mount
     from ..wearer.trial import load_trial
-    from ._outputs import output_folder
 
     mount = load_mount(args.mount) if args.mount else load_mount()
     loads = _loads(args.load_kg, mount)
@@ -65,23 +62,25 @@ def run_wearer(args: argparse.Namespace, space: Any) -> int:
         f"loads {', '.join(f'{m:g}' for m in loads)} kg, {place}",
         flush=True,
     )
-    t0 = time.perf_counter()
-    try:
-        with output_folder(args, args.out) as folder:
-            res = run_wearer_sweep(
-                space, setting, trials, args.out, scheduler=args.scheduler, workers=workers,
-                serial=args.serial, resume=args.resume, chunk_size=args.chunk_size,
-                progress=not args.no_progress, folder=folder,
-            )  # fmt: skip
-    except KeyboardInterrupt:
-        return interrupted(args.out)
-    print(
-        f"{res.n_chunks} chunks of {res.chunk_size} designs, {res.computed_chunks} computed now "
-        f"in {res.compute_s:.1f} s ({res.designs_per_s:.2f} designs/s, {res.n_gaits} cases each)"
+    return run_and_report(
+        args,
+        lambda folder: run_wearer_sweep(
+            space,
+            setting,
+            trials,
+            args.out,
+            scheduler=args.scheduler,
+            workers=workers,
+            serial=args.serial,
+            resume=args.resume,
+            chunk_size=args.chunk_size,
+            progress=not args.no_progress,
+            folder=folder,
+        ),  # fmt: skip
+        lambda res: [
+            f"{res.n_chunks} chunks of {res.chunk_size} designs, {res.computed_chunks} computed "
+            f"now in {res.compute_s:.1f} s ({res.designs_per_s:.2f} designs/s, {res.n_gaits} "
+            "cases each)",
+            f"objective: rms of {', '.join(res.best['coordinates'])} [N·m] per trial × load",
+        ],
     )
-    print(f"objective: rms of {', '.join(res.best['coordinates'])} [N·m] per trial × load")
-    print_best(res.best)
-    for name in ("sweep.parquet", "best.json", "pareto.png"):
-        print(f"wrote {os.path.join(args.out, name)}")
-    print(f"done in {time.perf_counter() - t0:.1f} s")
-    return 0

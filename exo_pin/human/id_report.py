@@ -113,12 +113,9 @@ def summary_table(result: InverseDynamicsResult) -> str:
 
 
 def _figure(figsize: tuple[float, float]) -> Figure:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from ..figures import agg_figure
 
-    fig = Figure(figsize=figsize, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
+    return agg_figure(figsize, layout="constrained")
 
 
 def _cycle(result: InverseDynamicsResult, side: str) -> tuple[float, float, str]:

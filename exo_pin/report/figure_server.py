@@ -25,11 +25,9 @@ def _warm_up() -> None:
     """Import matplotlib and draw a text once (fonts loaded) while the run computes."""
     import io
 
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from ..figures import agg_figure
 
-    fig = Figure(figsize=(1.0, 1.0))
-    FigureCanvasAgg(fig)
+    fig = agg_figure((1.0, 1.0))
     fig.text(0.5, 0.5, "θ [N·m]")
     fig.savefig(io.BytesIO(), format="png", dpi=10)
 

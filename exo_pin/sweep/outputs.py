@@ -161,13 +161,11 @@ def best_designs(
 def plot_pareto(table: Any, names: Sequence[str], path: Path) -> None:
     """Mean objective against the spring's peak force; feasible designs coloured by stroke use,
     the non-dominated ones ringed, the others grey."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from ..figures import agg_figure
 
     d = design_table(table, names)
     ok = d["feasible"].astype(bool)
-    fig = Figure(figsize=(7.0, 5.0), layout="constrained")
-    FigureCanvasAgg(fig)
+    fig = agg_figure((7.0, 5.0), layout="constrained")
     ax = fig.add_subplot()
     x, y = d["spring_peak_force_max_N"], d["objective_mean_Nm"]
     bad = ~ok & np.isfinite(y)

@@ -81,12 +81,10 @@ def legend_png(limit_N: float, caption: str) -> bytes:
     """A PNG of the force colour bar (one box per level) with its range in N."""
     import textwrap
 
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from ..figures import agg_figure
 
     dpi = 100
-    fig = Figure(figsize=(LEGEND_PX[0] / dpi, LEGEND_PX[1] / dpi), dpi=dpi, facecolor="white")
-    FigureCanvasAgg(fig)
+    fig = agg_figure((LEGEND_PX[0] / dpi, LEGEND_PX[1] / dpi), dpi=dpi, facecolor="white")
     ax = fig.add_axes((0.10, 0.20, 0.15, 0.66))
     edges = np.linspace(-limit_N, limit_N, FORCE_LEVELS + 1)
     for k, c in enumerate(level_centres_N(limit_N)):

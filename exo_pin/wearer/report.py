@@ -13,16 +13,17 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
+from ..figures import agg_figure
 from ..human.id_report import MARK
 from ..human.storage import format_storage
 from ..selfcheck import Check, at_most, loop_residual_check
 from .study import CONDITIONS, WearerStudy
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from ..report.output_folder import OutputFolder
 
 __all__ = [
@@ -282,9 +283,7 @@ def sto_columns(study: WearerStudy) -> tuple[list[str], NDArray[np.float64]]:
 
 
 def _figure(size: tuple[float, float]) -> Figure:
-    fig = Figure(figsize=size)
-    FigureCanvasAgg(fig)
-    return fig
+    return agg_figure(size)
 
 
 def _shade(ax: Any, events: tuple[Any, ...], side: str, w: tuple[float, float]) -> None:
