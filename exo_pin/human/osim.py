@@ -29,6 +29,7 @@ import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
 from exo_pin.errors import OsimModelError, ParameterError
+from exo_pin.human.joint_map import joint_index_map
 from exo_pin.human.osim_functions import value_d1_d2
 from exo_pin.human.osim_model import BuiltModel, RotationMap, ScalarMap, build_model, frame_in_body
 from exo_pin.human.osim_xml import CoordinateCoupler, HumanCoordinate, OsimDocument, read_osim
@@ -175,25 +176,13 @@ class HumanModel:
         """:meth:`pin_states` over T frames for a model holding the human joints by name plus
         extras (left neutral, at rest): ``(Q (T, nq), V (T, nv), A (T, nv), J (T, nv, n))``."""
         Qh, Vh, Ah, Jh = self.pin_states(Q, V, A)
+        dq, sq, dv, sv = joint_index_map(self.model, model, self.path.name)
         T = Qh.shape[0]
         Qx = np.tile(pin.neutral(model), (T, 1))
         Vx, Ax = np.zeros((T, model.nv)), np.zeros((T, model.nv))
         Jx = np.zeros((T, model.nv, self.n))
-        for jid in range(1, self.model.njoints):
-            name = self.model.names[jid]
-            if not model.existJointName(name):
-                raise ParameterError(
-                    f"the model '{model.name}' has no joint '{name}' of " f"{self.path.name}"
-                )
-            src, dst = self.model.joints[jid], model.joints[model.getJointId(name)]
-            if (src.nq, src.nv) != (dst.nq, dst.nv):
-                raise ParameterError(
-                    f"joint '{name}' of '{model.name}' has nq, nv = "
-                    f"{dst.nq}, {dst.nv}; expected {src.nq}, {src.nv}"
-                )
-            Qx[:, dst.idx_q : dst.idx_q + dst.nq] = Qh[:, src.idx_q : src.idx_q + src.nq]
-            sv, dv = slice(src.idx_v, src.idx_v + src.nv), slice(dst.idx_v, dst.idx_v + dst.nv)
-            Vx[:, dv], Ax[:, dv], Jx[:, dv] = Vh[:, sv], Ah[:, sv], Jh[:, sv]
+        Qx[:, dq] = Qh[:, sq]
+        Vx[:, dv], Ax[:, dv], Jx[:, dv] = Vh[:, sv], Ah[:, sv], Jh[:, sv]
         return Qx, Vx, Ax, Jx
 
     # -- kinematics and dynamics ----------------------------------------------------------------

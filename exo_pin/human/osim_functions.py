@@ -134,7 +134,23 @@ def value_d1_d2(fn: OsimFunction, x: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 def _segment(xk: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """OpenSim's binary search: k with xk[k] <= x <= xk[k+1], vectorised, same tie-breaking."""
+    """OpenSim's binary search: k with xk[k] <= x <= xk[k+1], vectorised, same tie-breaking.
+
+    Off the interior knots the segment is unique and ``searchsorted`` finds it; an ``x`` equal
+    to an interior knot lies in two segments, and there the binary search itself decides
+    (:func:`_binary_search`), so both give the same ``k`` everywhere (tested).
+    """
+    n = len(xk)
+    k = np.clip(np.searchsorted(xk, x, side="right") - 1, 0, n - 2)
+    tie = (x == xk[k]) & (k > 0)
+    if tie.any():
+        k = np.where(tie, 0, k)
+        k[tie] = _binary_search(xk, x[tie])
+    return k
+
+
+def _binary_search(xk: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """OpenSim's binary search over every element of ``x`` at once (lockstep)."""
     n = len(xk)
     lo = np.zeros(x.shape, dtype=int)
     hi = np.full(x.shape, n, dtype=int)
