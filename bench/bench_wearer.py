@@ -1,6 +1,11 @@
 """The wearer route (the device following the wearer, the added load, the moments) against a
 Python loop of ``pin.rnea`` on the same combined model and states, timed in alternation.
 
+Three routes: the compiled one (:mod:`exo_pin.wearer.compiled_route`, what the design loops of
+``optimise --wearer`` and ``sweep --wearer`` run) for one condition from the wearer's coordinates
+and ground loads, the same per condition on a trial already prepared (a design loop prepares
+its trial once and evaluates every design, load and spring on it), and the NumPy route
+(``follow`` → ``augment`` → ``wearer_moments``, what ``exo-pin wearer`` reports from).
 Gait10dof18musc's walking trial (151 frames) with both device legs and a 20 kg load; skipped
 when the shared data are absent.
 """
@@ -14,6 +19,7 @@ import pinocchio as pin
 
 from exo_pin.dynamics.spring import SpringLaw
 from exo_pin.mechanism.params import load_params
+from exo_pin.wearer.compiled_route import CompiledRoute, load_bodies
 from exo_pin.wearer.device import build_wearer
 from exo_pin.wearer.inverse import wearer_moments
 from exo_pin.wearer.loads import added_wrench, augment
@@ -37,10 +43,20 @@ def run() -> list[Row]:
     spring = {s: SpringLaw.from_user(3.0, 0.0, leg.L_ref_m) for s, leg in wm.legs.items()}
     T = len(trial.time_s)
 
-    def route() -> None:
+    def numpy_route() -> None:
         motion = follow(wm, trial.time_s, trial.q, trial.v, trial.a)
         loads = augment(wm, trial.loads, added_wrench(wm, motion)).loads
         wearer_moments(wm, motion, loads, spring)
+
+    compiled = CompiledRoute(wm, load_bodies(trial.loads))  # built (and compiled) once
+    prepared = compiled.prepare(trial.time_s, trial.q, trial.v, trial.a, trial.loads)
+
+    def route() -> None:
+        inp = compiled.prepare(trial.time_s, trial.q, trial.v, trial.a, trial.loads)
+        compiled.run(inp).moments(wm, spring)
+
+    def per_condition() -> None:
+        compiled.run(prepared).moments(wm, spring)
 
     motion = follow(wm, trial.time_s, trial.q, trial.v, trial.a)
     model, data = wm.model, wm.model.createData()
@@ -49,17 +65,22 @@ def run() -> list[Row]:
         for i in range(T):
             pin.rnea(model, data, motion.q[i], motion.v[i], motion.a[i])
 
-    t_route, t_loop = [], []
-    for _ in range(5):  # alternate, so both see the same machine load
-        t_route.append(median_time(route, repeats=3))
-        t_loop.append(median_time(rnea_loop, repeats=3))
-    route_rate, loop_rate = T / float(np.median(t_route)), T / float(np.median(t_loop))
+    times: dict[str, list[float]] = {"route": [], "cond": [], "numpy": [], "loop": []}
+    for _ in range(5):  # alternate, so all see the same machine load
+        times["route"].append(median_time(route, repeats=5))
+        times["cond"].append(median_time(per_condition, repeats=5))
+        times["numpy"].append(median_time(numpy_route, repeats=3))
+        times["loop"].append(median_time(rnea_loop, repeats=5))
+    rate = {k: T / float(np.median(v)) for k, v in times.items()}
     return [
-        (
-            "wearer route (follow, load, moments; Gait10dof18musc, 151 frames)",
-            route_rate,
-            "frames/s",
-        ),
-        ("pinocchio rnea loop on the combined model (same run)", loop_rate, "frames/s"),
-        ("wearer route / pinocchio rnea loop (same run):", route_rate / loop_rate, ""),
-    ]
+        ("wearer route, compiled (Gait10dof18musc, 151 frames, one condition)", rate["route"],
+         "frames/s"),
+        ("wearer route, compiled, per condition on the prepared trial", rate["cond"], "frames/s"),
+        ("wearer route, NumPy (follow, augment, wearer_moments)", rate["numpy"], "frames/s"),
+        ("pinocchio rnea loop on the combined model (same run)", rate["loop"], "frames/s"),
+        ("wearer route / pinocchio rnea loop (same run):", rate["route"] / rate["loop"], ""),
+        ("wearer route per condition / pinocchio rnea loop (same run):",
+         rate["cond"] / rate["loop"], ""),
+        ("NumPy wearer route / pinocchio rnea loop (same run):", rate["numpy"] / rate["loop"],
+         ""),
+    ]  # fmt: skip

@@ -35,3 +35,15 @@ def test_spline_values_at_and_between_the_knots_are_unchanged() -> None:
     dx = x - np.asarray(xk)[k]
     ref = np.asarray(yk)[k] + dx * (s.b[k] + dx * (s.c[k] + dx * s.d[k]))
     np.testing.assert_array_equal(s.value(x)[1:-1], ref[1:-1])
+
+
+def test_orders_inside_equal_the_general_path() -> None:
+    """Strictly inside the knots ``orders`` takes the cubic alone: the same numbers, to the bit,
+    as value, d1 and d2 by the general path (which handles the ends and beyond)."""
+    xk = (-2.0944, -1.74533, -1.39626, -1.0472, -0.698132, -0.349066, -0.174533, 0.197344)
+    yk = (-0.0032, 0.00179, 0.00411, 0.0041, 0.00212, -0.001, -0.0031, -0.005227)
+    s = SimmSpline(xk, yk)
+    inside = np.concatenate([np.linspace(xk[0] + 1e-6, xk[-1] - 1e-6, 777), xk[1:-1]])
+    for x in (inside, np.linspace(-3.0, 1.0, 301)):  # the fast path, then the general one
+        for fast, slow in zip(s.orders(x), (s.value(x), s.d1(x), s.d2(x)), strict=True):
+            np.testing.assert_array_equal(fast, slow)

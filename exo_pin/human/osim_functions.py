@@ -182,12 +182,16 @@ class SimmSpline:
     b: np.ndarray = field(init=False, repr=False, compare=False)
     c: np.ndarray = field(init=False, repr=False, compare=False)
     d: np.ndarray = field(init=False, repr=False, compare=False)
+    xk: np.ndarray = field(init=False, repr=False, compare=False)
+    yk: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         b, c, d = _simm_coefficients(np.asarray(self.x, float), np.asarray(self.y, float))
         object.__setattr__(self, "b", b)
         object.__setattr__(self, "c", c)
         object.__setattr__(self, "d", d)
+        object.__setattr__(self, "xk", np.asarray(self.x, float))
+        object.__setattr__(self, "yk", np.asarray(self.y, float))
 
     def _where(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
         xk = np.asarray(self.x)
@@ -227,7 +231,21 @@ class SimmSpline:
         return np.where(left | right, 0.0, out)
 
     def orders(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(value, d1, d2)`` from one segment search."""
+        """``(value, d1, d2)`` from one segment search (strictly inside the knots, away from
+        the ends, the cubic alone: the same numbers as the general path)."""
+        x = np.asarray(x, dtype=float)
+        xk = self.xk
+        if len(xk) >= 3 and x.size and (
+            x.min() > xk[0] + ROUNDOFF_ERROR and x.max() < xk[-1] - ROUNDOFF_ERROR
+        ):
+            k = _segment(xk, x)
+            dx = x - xk[k]
+            b, c, d = self.b[k], self.c[k], self.d[k]
+            return (
+                self.yk[k] + dx * (b + dx * (c + dx * d)),
+                b + dx * (2.0 * c + 3.0 * dx * d),
+                2.0 * c + 6.0 * dx * d,
+            )
         w = self._where(x)
         return self._value(*w), self._d1(*w), self._d2(*w)
 

@@ -20,9 +20,9 @@ from ..errors import ExoPinError, WearerError
 from ..human.osim import HumanModel, PointLoad
 from ..links.sections import TubeSection
 from ..mechanism.params import LegParams
+from ..wearer.compiled_route import RouteInput, prepared_route
 from ..wearer.device import build_wearer
-from ..wearer.loads import added_wrench, augment
-from ..wearer.motion import follow
+from ..wearer.loads import augment
 from ..wearer.mount import Mount
 from ..wearer.muscle_judge import WearerMuscles
 from ..wearer.parts import DeviceParts
@@ -58,6 +58,11 @@ class WearerSweepTrial:
     loads: list[tuple[PointLoad, ...]]
     muscles: WearerMuscles | None = None
     events: tuple[Any, ...] = ()
+    prepared: dict[str, RouteInput] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
+    """The trial made ready for the compiled route, per model layout (filled by the first
+    design a worker evaluates, reused by the next; a copy made by ``replace`` starts empty)."""
 
 
 @dataclass(frozen=True)
@@ -157,14 +162,19 @@ def design_cases(
         except ExoPinError as exc:
             return f"invalid geometry: {exc}"
         try:
-            mo = follow(wm, tr.time_s, tr.q, tr.v, tr.a, source=where, stroke_check=False)
+            route, inp = prepared_route(
+                wm, tr.time_s, tr.q, tr.v, tr.a, tr.loads, tr.prepared, source=where
+            )
+            res = route.run(inp, stroke_check=False)
         except ExoPinError as exc:
             return f"cannot close: {exc}"
-        aug = augment(wm, tr.loads, added_wrench(wm, mo))
+        mo = res.motion
+        aug = augment(wm, tr.loads, res.added_wrench)
         cols = select_coordinates(tuple(c.name for c in tr.human.coordinates), setting.coordinates)
         p = design_problem(
-            wm, mo, aug.loads, tr.v, cols, bounds, compression_only=setting.compression_only
-        )
+            wm, mo, aug.loads, tr.v, cols, bounds, compression_only=setting.compression_only,
+            moments=(res.u_base, res.u_slope),
+        )  # fmt: skip
         if setting.cuff_limits:  # as optimise --wearer: the cuffs' limits bind the spring
             p = replace(p, limits=strap_limits(wm, mo, aug.loads, None))
         out.problems.append(p)

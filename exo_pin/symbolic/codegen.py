@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Literal
 
 import casadi as ca
+import numpy as np
 
 from ..errors import ParameterError
 
@@ -28,6 +29,7 @@ __all__ = [
     "CompilationFallbackWarning",
     "CompiledFunction",
     "batch",
+    "bind_buffer",
     "compile_function",
     "compiled",
     "default_cache_dir",
@@ -173,6 +175,25 @@ def compiled(fun: ca.Function, *, cache_dir: Path | str | None = None) -> ca.Fun
     Shorthand for ``compile_function(fun, cache_dir=cache_dir).function``.
     """
     return compile_function(fun, cache_dir=cache_dir).function
+
+
+def bind_buffer(
+    buffer: ca.FunctionBuffer, i: int, array: np.ndarray, *, result: bool = False
+) -> None:
+    """Bind a C-contiguous float64 array (its values in the order of input or output ``i``'s
+    nonzeros) to ``i`` of a :meth:`casadi.Function.buffer`, read or written in place.
+
+    The one place that works around CasADi 3.8.2's Python binding: its documented
+    ``set_arg(i, buffer, size)`` is refused for a memoryview ("Wrong number or type of
+    arguments"), the two-argument form works (``tests/test_codegen.py`` says when that changes).
+    """
+    if array.dtype != np.float64 or not array.flags.c_contiguous:
+        raise ParameterError("a CasADi buffer needs a C-contiguous float64 array")
+    view = memoryview(array.reshape(-1))  # type: ignore[arg-type]
+    if result:
+        buffer.set_res(i, view)  # type: ignore[call-arg]
+    else:
+        buffer.set_arg(i, view)  # type: ignore[call-arg]
 
 
 def _fallback(fun: ca.Function, reason: str) -> CompiledFunction:

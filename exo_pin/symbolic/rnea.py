@@ -6,6 +6,8 @@ Both walk the joints read by :func:`~.spatial.read_joints` with the parent-to-ch
 
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
 import numpy as np
 import pinocchio as pin
@@ -17,6 +19,7 @@ from .spatial import (
     force_act,
     force_cross,
     inertia_apply,
+    inertia_apply_sx,
     motion_act_inv,
     motion_cross,
     subspace,
@@ -35,10 +38,46 @@ def rnea_pass(
 
     ``base_acc`` is the universe's spatial acceleration (linear, angular), −g for gravity.
     """
+    return rnea_with_forces(model, joints, limi, vel, acc, base_acc)[0]
+
+
+def rnea_with_forces(
+    model: pin.Model,
+    joints: tuple[JointSpec, ...],
+    limi: list[SXPair],
+    vel: ca.SX | None,
+    acc: ca.SX | None,
+    base_acc: np.ndarray,
+    fext: dict[int, SXPair] | None = None,
+) -> tuple[ca.SX, list[SXPair]]:
+    """:func:`rnea_pass` with external forces, and each joint's force after the backward pass.
+
+    ``fext`` maps a joint id to the external force on its body, in the joint's frame (as
+    Pinocchio's ``rnea(model, data, q, v, a, fext)``). The forces returned are ``data.f``: the
+    force each joint transmits to its subtree, in its own frame (index 0 is the universe's).
+    """
+    vels, accs = forward_motions(joints, limi, vel, acc, base_acc)
+    forces: list[SXPair] = [(ca.SX.zeros(3, 1), ca.SX.zeros(3, 1))]
+    for joint in joints:
+        fi = body_force(model.inertias[joint.id], vels[joint.id], accs[joint.id])
+        if fext is not None and joint.id in fext:
+            fi = (fi[0] - fext[joint.id][0], fi[1] - fext[joint.id][1])
+        forces.append(fi)
+    return backward_pass(joints, limi, forces, acc)
+
+
+def forward_motions(
+    joints: tuple[JointSpec, ...],
+    limi: list[SXPair],
+    vel: ca.SX | None,
+    acc: ca.SX | None,
+    base_acc: np.ndarray,
+) -> tuple[list[SXPair], list[SXPair]]:
+    """RNEA's forward pass: every joint's spatial velocity and acceleration in its own frame
+    (index 0 is the universe's; ``None`` stands for an identically zero v or a)."""
     zero = (ca.SX.zeros(3, 1), ca.SX.zeros(3, 1))
     vels: list[SXPair] = [zero]
     accs: list[SXPair] = [(ca.SX(ca.DM(base_acc[:3])), ca.SX(ca.DM(base_acc[3:])))]
-    forces: list[SXPair] = [zero]
     for joint in joints:
         lmi = limi[joint.id]
         s = subspace(joint)
@@ -51,12 +90,32 @@ def rnea_pass(
         ai = (ap[0] + cor[0], ap[1] + cor[1])
         if acc is not None:
             ai = (ai[0] + s_lin * acc[joint.idx_v], ai[1] + s_ang * acc[joint.idx_v])
-        inertia = model.inertias[joint.id]
-        ia = inertia_apply(inertia, ai)
-        bias = force_cross(vi, inertia_apply(inertia, vi))
         vels.append(vi)
         accs.append(ai)
-        forces.append((ia[0] + bias[0], ia[1] + bias[1]))
+    return vels, accs
+
+
+def body_force(inertia: pin.Inertia | tuple[Any, Any, Any], vi: SXPair, ai: SXPair) -> SXPair:
+    """A body's inertial force ``I·a + v ×* I·v`` in its joint's frame; the inertia as numbers
+    (``pin.Inertia``) or as symbols ``(mass, lever, I_c)``."""
+    if isinstance(inertia, pin.Inertia):
+        ia, iv = inertia_apply(inertia, ai), inertia_apply(inertia, vi)
+    else:
+        mass, lever, rot = inertia
+        ia, iv = inertia_apply_sx(mass, lever, rot, ai), inertia_apply_sx(mass, lever, rot, vi)
+    bias = force_cross(vi, iv)
+    return ia[0] + bias[0], ia[1] + bias[1]
+
+
+def backward_pass(
+    joints: tuple[JointSpec, ...],
+    limi: list[SXPair],
+    forces: list[SXPair],
+    acc: ca.SX | None,
+) -> tuple[ca.SX, list[SXPair]]:
+    """RNEA's backward pass from each body's own force (``forces``, by joint id): τ and the
+    force each joint transmits to its subtree."""
+    forces = list(forces)
     tau = ca.SX.zeros(len(joints), 1)
     for joint in reversed(joints):
         fi = forces[joint.id]
@@ -67,7 +126,7 @@ def rnea_pass(
             fp = force_act(limi[joint.id], fi)
             prev = forces[joint.parent]
             forces[joint.parent] = (prev[0] + fp[0], prev[1] + fp[1])
-    return tau
+    return tau, forces
 
 
 def crba(model: pin.Model, joints: tuple[JointSpec, ...], limi: list[SXPair], nv: int) -> ca.SX:

@@ -167,6 +167,13 @@ def inertia_apply(inertia: pin.Inertia, mot: SXPair) -> SXPair:
     return f, ca.DM(np.array(inertia.inertia)) @ mot[1] + ca.cross(c, f)
 
 
+def inertia_apply_sx(mass: Any, lever: Any, rot_inertia: Any, mot: SXPair) -> SXPair:
+    """:func:`inertia_apply` for an inertia given as symbols: mass, lever ``c`` (3×1) and the
+    rotational inertia about the centre of mass (3×3)."""
+    f = mass * (mot[0] - ca.cross(lever, mot[1]))
+    return f, rot_inertia @ mot[1] + ca.cross(lever, f)
+
+
 def act_inv_matrix(m: SXPair) -> ca.SX:
     """6×6 matrix of m⁻¹ acting on motions: [[Rᵀ, −Rᵀ[p]×], [0, Rᵀ]]."""
     rt = m[0].T

@@ -20,9 +20,9 @@ from ..design.fixed_geometry import DesignBounds
 from ..errors import ParameterError
 from ..links.sections import TubeSection
 from ..mechanism.params import LegParams
+from .compiled_route import RouteInput, prepared_route
 from .device import build_wearer
-from .loads import added_wrench, augment
-from .motion import follow
+from .loads import augment
 from .mount import Mount
 from .parts import DeviceParts
 from .spring_design import WearerDesignProblem, design_problem, exact_optimum, on_bounds
@@ -180,6 +180,7 @@ def optimise_for_wearer(
     if "F0" not in vary:
         b = replace(b, F0_min_N=params.F0_N, F0_max_N=params.F0_N)
     cache: dict[float, tuple[WearerDesignProblem, float, float, float]] = {}
+    prepared: dict[str, RouteInput] = {}  # the trial, made ready for the compiled route
 
     def solve(a5: float, check: bool) -> tuple[WearerDesignProblem, float, float, float]:
         a5 = round(float(a5), 6)
@@ -188,9 +189,13 @@ def optimise_for_wearer(
                 human, mount, params.replace(a5_mm=a5), device=True, load_kg=load_kg,
                 parts=parts, section=section,
             )  # fmt: skip
-            mo = follow(wm, time_s, q, v, a, source=source, stroke_check=check)
-            aug = augment(wm, loads, added_wrench(wm, mo))
-            p = design_problem(wm, mo, aug.loads, v, columns, b, compression_only=compression_only)
+            route, inp = prepared_route(wm, time_s, q, v, a, loads, prepared, source=source,
+                                        progress=say)  # fmt: skip
+            res = route.run(inp, stroke_check=check)
+            mo = res.motion
+            aug = augment(wm, loads, res.added_wrench)
+            p = design_problem(wm, mo, aug.loads, v, columns, b, compression_only=compression_only,
+                               moments=(res.u_base, res.u_slope))  # fmt: skip
             if cuff_limits:
                 p = replace(p, limits=strap_limits(wm, mo, aug.loads, pressure_limit_kPa))
             k, f0 = exact_optimum(p, objective)

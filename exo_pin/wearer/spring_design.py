@@ -157,6 +157,7 @@ def design_problem(
     bounds: DesignBounds,
     *,
     compression_only: bool = True,
+    moments: tuple[NDArray[np.float64], dict[str, NDArray[np.float64]]] | None = None,
 ) -> WearerDesignProblem:
     """Collect ``u_b`` (:func:`wearer_moments` without spring), ``g_s`` (its slope per newton of
     CS force, :func:`spring_response`) and ``x_s``.
@@ -168,15 +169,19 @@ def design_problem(
         columns: the chosen coordinates (indices into the wearer's coordinates).
         bounds: the design bounds.
         compression_only: the spring cannot pull.
+        moments: ``u_b`` and ``g_s`` per side when already computed (the compiled route's
+            :class:`~exo_pin.wearer.compiled_route.RouteResult` ``u_base``, ``u_slope``).
     """
     if not wm.legs:
         raise ParameterError("the spring design needs the device on the wearer (no legs found)")
     cols = list(columns)
-    base = wearer_moments(wm, motion, loads, None).u
+    if moments is None:
+        base, slope = wearer_moments(wm, motion, loads, None).u, spring_response(wm, motion)
+    else:
+        base, slope = moments
     g, x = [], []
     lo_s, hi_s = wm.params.stroke_m
     ok = True
-    slope = spring_response(wm, motion)
     for s, leg in wm.legs.items():
         g.append(slope[s][:, cols])
         L = motion.q[:, leg.q_idx[3]]
