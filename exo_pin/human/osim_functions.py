@@ -235,8 +235,10 @@ class SimmSpline:
         the ends, the cubic alone: the same numbers as the general path)."""
         x = np.asarray(x, dtype=float)
         xk = self.xk
-        if len(xk) >= 3 and x.size and (
-            x.min() > xk[0] + ROUNDOFF_ERROR and x.max() < xk[-1] - ROUNDOFF_ERROR
+        if (
+            len(xk) >= 3
+            and x.size
+            and (x.min() > xk[0] + ROUNDOFF_ERROR and x.max() < xk[-1] - ROUNDOFF_ERROR)
         ):
             k = _segment(xk, x)
             dx = x - xk[k]
