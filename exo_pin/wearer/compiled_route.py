@@ -167,14 +167,14 @@ class CompiledRoute:
             if progress is not None:
                 progress("building the compiled wearer route (once per model layout; the C "
                          "library is cached in the user cache folder)")  # fmt: skip
-            mapped = route_function(wm, layout).map("wearer_route_map", "serial", CHUNK, [5], [])
+            mapped = route_function(wm, layout).map("wearer_route_map", "serial", CHUNK, [6], [])
             fun = compile_function(mapped, cache_dir=cache_dir).function
             _FUNCTIONS[layout.key] = fun
         self.function = fun
         self._buffer, self._trigger = fun.buffer()
-        self._sizes_in = [fun.nnz_in(i) // CHUNK for i in range(5)]
+        self._sizes_in = [fun.nnz_in(i) // CHUNK for i in range(6)]
         self._sizes_out = [fun.nnz_out(i) // CHUNK for i in range(fun.n_out())]
-        bind_buffer(self._buffer, 5, self.parameters)
+        bind_buffer(self._buffer, 6, self.parameters)
 
     # ------------------------------------------------------------------ evaluation
     def _evaluate(self, inputs: list[Array]) -> list[Array]:
@@ -233,8 +233,8 @@ class CompiledRoute:
         T, nv, npas = len(inp.time_s), model.nv, len(self._pas)
         if inp.q.shape[1] != model.nq or inp.wrenches.shape[1] != self._sizes_in[3]:
             raise ParameterError("the prepared trial was made for another combined model")
-        outs = self._evaluate([inp.q, inp.v, inp.a, inp.wrenches, inp.shares])
-        qp, vp, ap, gap, W, tau0, lam0, rt, rl, Cv = outs
+        outs = self._evaluate([inp.q, inp.v, inp.a, inp.wrenches, inp.shares, inp.coupling])
+        qp, vp, ap, gap, W, u_base, lam0, us, rl, Cv = outs
         sides = list(wm.legs)
         L = {s: qp[:, 4 * k + 3].copy() for k, s in enumerate(sides)}
         bad = ~np.all(np.isfinite(qp), axis=1)
@@ -250,7 +250,7 @@ class CompiledRoute:
         Q[:, self._pas], V[:, self._pas], A[:, self._pas] = qp, vp, ap
         J = inp.coupling
         nc = 4 * len(sides)
-        C = np.transpose(Cv.reshape(T, nv, nc), (0, 2, 1)) if sides else np.zeros((T, 0, nv))
+        C = Cv.reshape(T, nc, nv) if sides else np.zeros((T, 0, nv))
         motion = WearerMotion(
             time_s=inp.time_s, q=Q, v=V, a=A, coords_q=inp.coords_q, coords_v=inp.coords_v,
             coords_a=inp.coords_a, cs_length_m=L,
@@ -258,13 +258,12 @@ class CompiledRoute:
             residual_m=float(np.max(np.abs(gap), initial=0.0)), constraint_jacobians=C,
             coupling=J,
         )  # fmt: skip
-        u_base = np.einsum("tij,ti->tj", J, tau0)
         if hm.passive:  # the model's own passive elements act on the wearer, as in its ID
             from ..human.passive_forces import passive_generalized_forces
 
             u_base = u_base - passive_generalized_forces(hm, inp.coords_q, inp.coords_v)
-        slope = {s: np.einsum("tij,ti->tj", J, rt[:, k * nv : (k + 1) * nv])
-                 for k, s in enumerate(sides)}  # fmt: skip
+        n = hm.n
+        slope = {s: us[:, k * n : (k + 1) * n] for k, s in enumerate(sides)}
         return RouteResult(
             motion=motion, added_wrench=W, u_base=u_base, u_slope=slope,
             pin_base=lam0, pin_slope={s: rl[:, k * npas : (k + 1) * npas]

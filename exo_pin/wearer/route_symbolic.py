@@ -158,11 +158,13 @@ def _placements(
 
 def route_function(wm: WearerModel, layout: RouteLayout) -> ca.Function:
     """The route of one frame as a CasADi function (see the module text):
-    ``(q, v, a, wrenches, shares, parameters) -> (q_p, v_p, a_p, gaps, W, τ_0, λ_0, τ_s, λ_s, C)``
-    with ``τ`` through the pins (not yet times ``Jᵀ``), ``_s`` per side and newton of CS force."""
+    ``(q, v, a, wrenches, shares, J, parameters) -> (q_p, v_p, a_p, gaps, W, u_0, λ_0, u_s, λ_s,
+    C)``: ``u = Jᵀ·(τ − Cᵀ·λ)`` the wearer's generalized forces through the pins without CS force
+    and ``_s`` their slope per side and newton of CS force."""
     model = wm.model
     joints = layout.joints
     nq, nv, pas, act = model.nq, model.nv, layout.pas, layout.act
+    n = wm.human.n
     legs = list(wm.legs.values())
     par = ca.SX.sym("parameters", layout.size(model.njoints, len(legs)))
     sym = _Symbols(layout, par, model.njoints, len(legs))
@@ -262,17 +264,20 @@ def route_function(wm: WearerModel, layout: RouteLayout) -> ca.Function:
         fo = own[jid]
         own[jid] = (fo[0] - R.T @ F, fo[1] - R.T @ (M - ca.cross(p, F)))
     tau, _ = backward_pass(joints, limi, own, a)
+    Jt = ca.SX.sym("coupling", n, nv)  # Jᵀ, frame-major: the coupling's rows are its columns
     outs = [q[ip], v[ip], a[ip], gap, ca.vertcat(W_f, W_m)]
     if legs:
         tau0, lam0 = lam_of(tau)
-        resp_t, resp_l = [], []
+        resp_u, resp_l = [], []
         for leg in legs:
             unit = ca.SX.zeros(nv, 1)
             unit[int(leg.v_idx[3])] = -1.0
             t_s, l_s = lam_of(unit)
-            resp_t.append(t_s)
+            resp_u.append(Jt @ t_s)
             resp_l.append(l_s)
-        outs += [tau0, lam0, ca.vertcat(*resp_t), ca.vertcat(*resp_l), ca.vec(ca.densify(C))]
+        Ct = ca.densify(C).T  # vec(Cᵀ): each frame's C row by row
+        outs += [Jt @ tau0, lam0, ca.vertcat(*resp_u), ca.vertcat(*resp_l), ca.vec(Ct)]
     else:
-        outs += [tau] + [ca.SX.zeros(0, 1)] * 4
-    return ca.Function("wearer_route", [qh, vh, ah, ca.vec(fl), share, par], outs, {"cse": True})
+        outs += [Jt @ tau] + [ca.SX.zeros(0, 1)] * 4
+    inputs = [qh, vh, ah, ca.vec(fl), share, ca.vec(Jt), par]
+    return ca.Function("wearer_route", inputs, outs, {"cse": True})
