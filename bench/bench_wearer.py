@@ -19,12 +19,14 @@ import pinocchio as pin
 
 from exo_pin.dynamics.spring import SpringLaw
 from exo_pin.mechanism.params import load_params
-from exo_pin.wearer.compiled_route import CompiledRoute, load_bodies
+from exo_pin.wearer.compiled_route import CompiledRoute, RouteInput, load_bodies, prepared_route
 from exo_pin.wearer.device import build_wearer
 from exo_pin.wearer.inverse import wearer_moments
 from exo_pin.wearer.loads import added_wrench, augment
 from exo_pin.wearer.motion import follow
 from exo_pin.wearer.mount import load_mount
+from exo_pin.wearer.spring_choice import strap_limits, wearer_bounds
+from exo_pin.wearer.spring_design import design_problem, select_coordinates
 from exo_pin.wearer.trial import load_trial
 
 from .bench_human import SETUP
@@ -65,6 +67,30 @@ def run() -> list[Row]:
         for i in range(T):
             pin.rnea(model, data, motion.q[i], motion.v[i], motion.a[i])
 
+    def design(compiled_route: bool, a5: float = 43.0) -> None:
+        """One geometry of a design loop (optimise --wearer's a5 search, sweep --wearer's
+        designs): the device rebuilt, the route, the spring design's data, the cuffs' limits."""
+        w = build_wearer(trial.human, mount, params.replace(a5_mm=a5), load_kg=20.0)
+        if compiled_route:
+            r, inp = prepared_route(w, trial.time_s, trial.q, trial.v, trial.a, trial.loads, cache)
+            res = r.run(inp, stroke_check=False)
+            design_problem(w, res.motion, None, trial.v, cols, bounds,
+                           moments=(res.u_base, res.u_slope))  # fmt: skip
+            strap_limits(w, res.motion, None, None, res.moments(w))
+        else:
+            mo = follow(w, trial.time_s, trial.q, trial.v, trial.a, stroke_check=False)
+            aug = augment(w, trial.loads, added_wrench(w, mo))
+            design_problem(w, mo, aug.loads, trial.v, cols, bounds)
+            strap_limits(w, mo, aug.loads, None)
+
+    mount, params = load_mount(), load_params()
+    cache: dict[str, RouteInput] = {}
+    cols = select_coordinates(tuple(c.name for c in trial.human.coordinates), None)
+    bounds = wearer_bounds(params)
+    t_design = {True: [], False: []}
+    for _ in range(3):
+        for c in (True, False):
+            t_design[c].append(median_time(lambda c=c: design(c), repeats=5))
     times: dict[str, list[float]] = {"route": [], "cond": [], "numpy": [], "loop": []}
     for _ in range(5):  # alternate, so all see the same machine load
         times["route"].append(median_time(route, repeats=5))
@@ -83,4 +109,8 @@ def run() -> list[Row]:
          rate["cond"] / rate["loop"], ""),
         ("NumPy wearer route / pinocchio rnea loop (same run):", rate["numpy"] / rate["loop"],
          ""),
+        ("a geometry of a wearer design loop on the compiled route (build, route, spring data)",
+         1.0 / float(np.median(t_design[True])), "designs/s"),
+        ("the same on the NumPy route (same run)", 1.0 / float(np.median(t_design[False])),
+         "designs/s"),
     ]  # fmt: skip

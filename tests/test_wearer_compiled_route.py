@@ -24,6 +24,8 @@ from exo_pin.wearer.inverse import spring_response, wearer_moments
 from exo_pin.wearer.loads import added_wrench, augment
 from exo_pin.wearer.motion import follow
 from exo_pin.wearer.mount import load_mount
+from exo_pin.wearer.spring_choice import strap_limits, wearer_bounds
+from exo_pin.wearer.spring_design import design_problem, select_coordinates
 
 from .conftest import SHARED
 
@@ -153,3 +155,30 @@ def test_a_prepared_trial_is_reused_only_for_the_same_arrays() -> None:
     n = 20  # a shorter trial with the same model: prepared anew, not taken from the cache
     _, short = prepared_route(wm, tr.time_s[:n], tr.q[:n], tr.v[:n], tr.a[:n], tr.loads[:n], cache)
     assert short is not first and short.q.shape[0] == n
+
+
+def test_the_cuff_limits_and_the_design_problem_from_either_route() -> None:
+    """What the design loops take from the compiled route (the spring design's data and the
+    straps' limits) equals what the NumPy route gives."""
+    tr = trial("Gait10dof18musc")
+    params = load_params().replace(a5_mm=40.0)
+    wm = build_wearer(tr.human, load_mount(), params, load_kg=20.0, parts=load_device(None, params))
+    mo, aug, _ = numpy_route(wm, tr)
+    route = CompiledRoute(wm, bodies(tr))
+    res = route.run(route.prepare(tr.time_s, tr.q, tr.v, tr.a, tr.loads), stroke_check=False)
+    cols = select_coordinates(tuple(c.name for c in tr.human.coordinates), None)
+    bounds = wearer_bounds(params)
+    ref = design_problem(wm, mo, aug.loads, tr.v, cols, bounds)
+    got = design_problem(
+        wm, res.motion, None, tr.v, cols, bounds, moments=(res.u_base, res.u_slope)
+    )
+    close(got.u_b, ref.u_b, "u_b")
+    close(got.g, ref.g, "g")
+    close(got.x_m, ref.x_m, "x")
+    want = strap_limits(wm, mo, aug.loads, None)
+    have = strap_limits(wm, res.motion, None, None, res.moments(wm))
+    assert [lim.name for lim in have] == [lim.name for lim in want] and len(want) > 0
+    for a, b in zip(have, want, strict=True):
+        close(a.base, b.base, f"{a.name} base")
+        close(a.slope, b.slope, f"{a.name} slope")
+        assert a.limit == b.limit

@@ -169,21 +169,21 @@ def design_cases(
         except ExoPinError as exc:
             return f"cannot close: {exc}"
         mo = res.motion
-        aug = augment(wm, tr.loads, res.added_wrench)
         cols = select_coordinates(tuple(c.name for c in tr.human.coordinates), setting.coordinates)
         p = design_problem(
-            wm, mo, aug.loads, tr.v, cols, bounds, compression_only=setting.compression_only,
+            wm, mo, None, tr.v, cols, bounds, compression_only=setting.compression_only,
             moments=(res.u_base, res.u_slope),
         )  # fmt: skip
         if setting.cuff_limits:  # as optimise --wearer: the cuffs' limits bind the spring
-            p = replace(p, limits=strap_limits(wm, mo, aug.loads, None))
+            p = replace(p, limits=strap_limits(wm, mo, None, None, res.moments(wm)))
         out.problems.append(p)
         out.lengths.append(mo.cs_length_m)
         if by_muscles:
             # the case's muscle problem: p's bounds and limits on every coordinate
             assert tr.muscles is not None
             window = gait_window(tr.events, tr.time_s)
-            mp = followed_muscle_problem(p, tr.muscles, wm, mo, aug.loads, tr.v, window)
+            carried = augment(wm, tr.loads, res.added_wrench).loads  # the feet, device carried
+            mp = followed_muscle_problem(p, tr.muscles, wm, mo, carried, tr.v, window)
             out.muscles.append(mp)
     return out
 

@@ -28,7 +28,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..dynamics.spring import SpringLaw
-from ..dynamics.tree_batch import TreeBatch
 from ..errors import ParameterError, WearerError
 from ..human.osim import PointLoad
 from ..symbolic.codegen import bind_buffer, compile_function
@@ -138,7 +137,8 @@ class CompiledRoute:
         progress: told when the function is built and compiled (the first time per layout).
 
     Raises:
-        WearerError: the added tree does not have the combined model's joints.
+        WearerError: the combined model is not the human's joints followed by the device's (as
+            :func:`~exo_pin.wearer.device.build_wearer` makes it).
     """
 
     def __init__(
@@ -149,8 +149,6 @@ class CompiledRoute:
         progress: Callable[[str], None] | None = None,
     ) -> None:
         model = wm.model
-        if not TreeBatch.of(wm.added).same_joints(TreeBatch.of(model)):
-            raise WearerError("the added bodies' tree does not have the combined model's joints")
         self.wm = wm
         self.load_bodies = tuple(load_bodies)
         body_frame = wm.human.body_frame

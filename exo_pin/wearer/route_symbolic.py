@@ -50,6 +50,31 @@ def _inertia_numbers(inertia: pin.Inertia) -> list[float]:
     return [float(inertia.mass), *np.asarray(inertia.lever), *I3.reshape(-1, order="F")]
 
 
+_ALIGNED = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelPX", "JointModelPY",
+            "JointModelPZ"}  # fmt: skip
+_HUMAN_KEYS: dict[int, tuple[pin.Model, str]] = {}
+
+
+def _human_key(hm: pin.Model) -> str:
+    """What of the human model is baked into the route: its joints (type, axis, parent,
+    placement) and inertias, once per model."""
+    hit = _HUMAN_KEYS.get(id(hm))
+    if hit is not None and hit[0] is hm:
+        return hit[1]
+    joints = read_joints(hm)
+    text = repr([
+        (j.id, j.shortname, j.parent, j.idx_q, j.idx_v, j.axis.tobytes(), j.armature,
+         j.placement_rotation.tobytes(), j.placement_translation.tobytes(),
+         hm.inertias[j.id].matrix().tobytes())
+        for j in joints
+    ])  # fmt: skip
+    key = hashlib.sha256(text.encode()).hexdigest()
+    if len(_HUMAN_KEYS) > 16:
+        _HUMAN_KEYS.clear()
+    _HUMAN_KEYS[id(hm)] = (hm, key)
+    return key
+
+
 class RouteLayout:
     """What of a combined model (and the joints carrying its ground loads) is baked into the
     generated code: the human's joints and inertias, every joint's type and axis, the frames'
@@ -62,39 +87,61 @@ class RouteLayout:
     """
 
     def __init__(self, wm: WearerModel, load_joints: tuple[int, ...]) -> None:
-        model = wm.model
+        model, added, hm = wm.model, wm.added, wm.human.model
         self.load_joints = load_joints
         self.pas = np.asarray(wm.passive_idx, dtype=np.intp)
         self.act = np.setdiff1d(np.arange(model.nv), self.pas)
-        self.joints = read_joints(model)
-        self.first_device = int(wm.human.model.njoints)
+        self.first_device = int(hm.njoints)
         self.frames = (wm.base_frame, *(f for leg in wm.legs.values() for f in (
             leg.frames[a] for pin_ in _PINS for a in pin_)))  # fmt: skip
-        human = [j for j in self.joints if j.id < self.first_device]
-        hm = wm.human.model
+        n = model.njoints
+        kinds = [model.joints[j].shortname() for j in range(1, n)]
+        same = added.njoints == n and list(added.parents) == list(model.parents)
+        same = same and kinds == [added.joints[j].shortname() for j in range(1, n)]
+        for j in range(1, n if same else 0):
+            X = model.jointPlacements[j].homogeneous
+            same = same and np.array_equal(added.jointPlacements[j].homogeneous, X)
+            if j < self.first_device:  # the human's joints are baked from the human's model
+                same = same and np.array_equal(hm.jointPlacements[j].homogeneous, X)
+        if not same:
+            raise WearerError(
+                "the combined model's joints are not the human's followed by the device's, the "
+                "same in the added bodies' tree"
+            )
         # the combined tree's inertias are the human's (baked) plus the added ones (parameters)
-        self.added = tuple(j.id for j in self.joints if wm.added.inertias[j.id].mass > 0.0)
-        for j in self.joints:
-            own = hm.inertias[j.id] if j.id < self.first_device else pin.Inertia.Zero()
-            total = own + wm.added.inertias[j.id] if j.id in self.added else own
-            if not np.allclose(
-                total.matrix(), model.inertias[j.id].matrix(), rtol=1e-12, atol=1e-12
-            ):
-                raise WearerError(
-                    f"joint {model.names[j.id]}: the combined model's inertia is not the human's "
-                    "plus the added bodies'"
-                )
-        structure = [
-            (j.id, j.shortname, j.parent, j.idx_q, j.idx_v, j.axis.tobytes(), j.armature)
-            for j in self.joints
+        self.added = tuple(j for j in range(1, n) if added.inertias[j].mass > 0.0)
+        total = [
+            (hm.inertias[j] if j < self.first_device else pin.Inertia.Zero())
+            + (added.inertias[j] if j in self.added else pin.Inertia.Zero())
+            for j in range(1, n)
         ]
-        baked = [(j.placement_rotation.tobytes(), j.placement_translation.tobytes(),
-                  hm.inertias[j.id].matrix().tobytes()) for j in human]  # fmt: skip
+        have = np.stack([model.inertias[j].matrix() for j in range(1, n)])
+        want = np.stack([i.matrix() for i in total])
+        if not np.allclose(want, have, rtol=1e-12, atol=1e-12):
+            j = 1 + int(np.argmax(np.abs(want - have).max(axis=(1, 2))))
+            raise WearerError(
+                f"joint {model.names[j]}: the combined model's inertia is not the human's "
+                "plus the added bodies'"
+            )
+        device: list[tuple[object, ...]] = [
+            (j, kinds[j - 1], int(model.parents[j]), model.joints[j].idx_q,
+             model.joints[j].idx_v, float(model.armature[model.joints[j].idx_v]))
+            for j in range(self.first_device, n)
+        ]  # fmt: skip
+        for j in range(self.first_device, n):
+            if kinds[j - 1] not in _ALIGNED:
+                device.append((j, np.asarray(model.joints[j].extract().axis).tobytes()))
         parents = [int(model.frames[f].parentJoint) for f in self.frames]
         gravity = np.asarray(model.gravity.linear).tobytes()
         legs = [(tuple(leg.q_idx), tuple(leg.v_idx)) for leg in wm.legs.values()]
-        key = repr((structure, baked, parents, load_joints, self.added, gravity, legs))
+        key = repr((_human_key(hm), device, parents, load_joints, self.added, gravity, legs))
         self.key = hashlib.sha256(key.encode()).hexdigest()
+        self._model = model
+
+    @property
+    def joints(self) -> tuple[JointSpec, ...]:
+        """Every joint of the combined model, read (only when the function is built)."""
+        return read_joints(self._model)
 
     def numbers(self, wm: WearerModel) -> Array:
         """The parameter vector of ``wm``."""

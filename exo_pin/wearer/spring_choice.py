@@ -22,7 +22,6 @@ from ..links.sections import TubeSection
 from ..mechanism.params import LegParams
 from .compiled_route import RouteInput, prepared_route
 from .device import build_wearer
-from .loads import augment
 from .mount import Mount
 from .parts import DeviceParts
 from .spring_design import WearerDesignProblem, design_problem, exact_optimum, on_bounds
@@ -193,11 +192,11 @@ def optimise_for_wearer(
                                         progress=say)  # fmt: skip
             res = route.run(inp, stroke_check=check)
             mo = res.motion
-            aug = augment(wm, loads, res.added_wrench)
-            p = design_problem(wm, mo, aug.loads, v, columns, b, compression_only=compression_only,
+            p = design_problem(wm, mo, None, v, columns, b, compression_only=compression_only,
                                moments=(res.u_base, res.u_slope))  # fmt: skip
             if cuff_limits:
-                p = replace(p, limits=strap_limits(wm, mo, aug.loads, pressure_limit_kPa))
+                lim = strap_limits(wm, mo, None, pressure_limit_kPa, res.moments(wm))
+                p = replace(p, limits=lim)
             k, f0 = exact_optimum(p, objective)
             cache[a5] = (p, k, f0, p.value(objective, k, f0))
         return cache[a5]
@@ -252,9 +251,12 @@ def wearer_bounds(params: LegParams) -> DesignBounds:
 
 
 def strap_limits(
-    wm: Any, motion: Any, loads: Any, pressure_limit_kPa: float | None
+    wm: Any, motion: Any, loads: Any, pressure_limit_kPa: float | None, moments: Any = None
 ) -> tuple[LinearLimit, ...]:
-    """Every strap's axial and pressure limit as constraints of the spring design."""
+    """Every strap's axial and pressure limit as constraints of the spring design; the moments
+    without spring are :func:`~exo_pin.wearer.inverse.wearer_moments` on ``loads`` (the feet's
+    loads with the added bodies carried) unless given (the compiled route's, ``loads`` then
+    unused)."""
     from .cuff_limits import cuff_limits
     from .cuff_straps import default_attachments, device_straps
     from .inverse import wearer_moments
@@ -262,7 +264,9 @@ def strap_limits(
     straps = default_attachments(wm, device_straps(wm))
     if pressure_limit_kPa is not None:
         straps = tuple(replace(a, pressure_limit_kPa=pressure_limit_kPa) for a in straps)
-    return cuff_limits(wm, motion, wearer_moments(wm, motion, loads), straps)
+    if moments is None:
+        moments = wearer_moments(wm, motion, loads)
+    return cuff_limits(wm, motion, moments, straps)
 
 
 def _search_a5(

@@ -151,7 +151,7 @@ def objective_of(
 def design_problem(
     wm: WearerModel,
     motion: WearerMotion,
-    loads: list[list[PointLoad]],
+    loads: list[list[PointLoad]] | None,
     speed: NDArray[np.float64],
     columns: tuple[int, ...],
     bounds: DesignBounds,
@@ -164,7 +164,8 @@ def design_problem(
 
     Args:
         wm, motion: the combined model and its motion (closed along the frames).
-        loads: per frame, the ground loads with the added bodies carried.
+        loads: per frame, the ground loads with the added bodies carried (unused, and may be
+            ``None``, with ``moments``).
         speed: ``(T, n)`` the wearer's coordinate speeds (OpenSim order).
         columns: the chosen coordinates (indices into the wearer's coordinates).
         bounds: the design bounds.
@@ -176,6 +177,8 @@ def design_problem(
         raise ParameterError("the spring design needs the device on the wearer (no legs found)")
     cols = list(columns)
     if moments is None:
+        if loads is None:
+            raise ParameterError("the spring design needs the ground loads or the moments")
         base, slope = wearer_moments(wm, motion, loads, None).u, spring_response(wm, motion)
     else:
         base, slope = moments
