@@ -134,7 +134,23 @@ def value_d1_d2(fn: OsimFunction, x: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 def _segment(xk: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """OpenSim's binary search: k with xk[k] <= x <= xk[k+1], vectorised, same tie-breaking."""
+    """OpenSim's binary search: k with xk[k] <= x <= xk[k+1], vectorised, same tie-breaking.
+
+    Off the interior knots the segment is unique and ``searchsorted`` finds it; an ``x`` equal
+    to an interior knot lies in two segments, and there the binary search itself decides
+    (:func:`_binary_search`), so both give the same ``k`` everywhere (tested).
+    """
+    n = len(xk)
+    k = np.clip(np.searchsorted(xk, x, side="right") - 1, 0, n - 2)
+    tie = (x == xk[k]) & (k > 0)
+    if tie.any():
+        k = np.where(tie, 0, k)
+        k[tie] = _binary_search(xk, x[tie])
+    return k
+
+
+def _binary_search(xk: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """OpenSim's binary search over every element of ``x`` at once (lockstep)."""
     n = len(xk)
     lo = np.zeros(x.shape, dtype=int)
     hi = np.full(x.shape, n, dtype=int)
@@ -166,12 +182,16 @@ class SimmSpline:
     b: np.ndarray = field(init=False, repr=False, compare=False)
     c: np.ndarray = field(init=False, repr=False, compare=False)
     d: np.ndarray = field(init=False, repr=False, compare=False)
+    xk: np.ndarray = field(init=False, repr=False, compare=False)
+    yk: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         b, c, d = _simm_coefficients(np.asarray(self.x, float), np.asarray(self.y, float))
         object.__setattr__(self, "b", b)
         object.__setattr__(self, "c", c)
         object.__setattr__(self, "d", d)
+        object.__setattr__(self, "xk", np.asarray(self.x, float))
+        object.__setattr__(self, "yk", np.asarray(self.y, float))
 
     def _where(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
         xk = np.asarray(self.x)
@@ -211,7 +231,23 @@ class SimmSpline:
         return np.where(left | right, 0.0, out)
 
     def orders(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(value, d1, d2)`` from one segment search."""
+        """``(value, d1, d2)`` from one segment search (strictly inside the knots, away from
+        the ends, the cubic alone: the same numbers as the general path)."""
+        x = np.asarray(x, dtype=float)
+        xk = self.xk
+        if (
+            len(xk) >= 3
+            and x.size
+            and (x.min() > xk[0] + ROUNDOFF_ERROR and x.max() < xk[-1] - ROUNDOFF_ERROR)
+        ):
+            k = _segment(xk, x)
+            dx = x - xk[k]
+            b, c, d = self.b[k], self.c[k], self.d[k]
+            return (
+                self.yk[k] + dx * (b + dx * (c + dx * d)),
+                b + dx * (2.0 * c + 3.0 * dx * d),
+                2.0 * c + 6.0 * dx * d,
+            )
         w = self._where(x)
         return self._value(*w), self._d1(*w), self._d2(*w)
 
