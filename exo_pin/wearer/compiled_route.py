@@ -21,6 +21,7 @@ chunk through CasADi's buffer interface, which reads and writes the NumPy arrays
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from itertools import pairwise
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -123,8 +124,8 @@ class RouteResult:
         return WearerMoments(u=u, pin_forces=lam, spring_force_N=F, stop_force_N=stops)
 
 
-_FUNCTIONS: dict[str, ca.Function] = {}
-"""The compiled functions of this process, by layout."""
+_FUNCTIONS: dict[str, tuple[ca.Function, tuple[int, ...], tuple[int, ...]]] = {}
+"""The compiled functions of this process and their parts' sizes (in, out), by layout."""
 
 
 class CompiledRoute:
@@ -160,41 +161,42 @@ class CompiledRoute:
         layout = RouteLayout(wm, self._load_joints)
         self.key = layout.key
         self.parameters = layout.numbers(wm)
-        fun = _FUNCTIONS.get(layout.key)
-        if fun is None:
+        hit = _FUNCTIONS.get(layout.key)
+        if hit is None:
             if progress is not None:
                 progress("building the compiled wearer route (once per model layout; the C "
                          "library is cached in the user cache folder)")  # fmt: skip
-            mapped = route_function(wm, layout).map("wearer_route_map", "serial", CHUNK, [6], [])
-            fun = compile_function(mapped, cache_dir=cache_dir).function
-            _FUNCTIONS[layout.key] = fun
-        self.function = fun
-        self._buffer, self._trigger = fun.buffer()
-        self._sizes_in = [fun.nnz_in(i) // CHUNK for i in range(6)]
-        self._sizes_out = [fun.nnz_out(i) // CHUNK for i in range(fun.n_out())]
-        bind_buffer(self._buffer, 6, self.parameters)
+            one, sizes_in, sizes_out = route_function(wm, layout)
+            mapped = one.map("wearer_route_map", "serial", CHUNK, [1], [])
+            hit = _FUNCTIONS[layout.key] = (
+                compile_function(mapped, cache_dir=cache_dir).function,
+                sizes_in,
+                sizes_out,
+            )
+        self.function, self._sizes_in, self._sizes_out = hit
+        self._buffer, self._trigger = self.function.buffer()
+        bind_buffer(self._buffer, 1, self.parameters)
 
     # ------------------------------------------------------------------ evaluation
     def _evaluate(self, inputs: list[Array]) -> list[Array]:
-        """Every frame of ``inputs`` (each ``(T, k)``) through the compiled chunks."""
+        """Every frame of ``inputs`` (each ``(T, k)``) through the compiled chunks: the parts
+        packed in one array each way, so that a chunk binds two buffers."""
         T = inputs[0].shape[0]
         n_chunks = -(-T // CHUNK)
-        padded = []
-        for x, k in zip(inputs, self._sizes_in, strict=True):
-            buf = np.zeros((n_chunks * CHUNK, k))
-            buf[:T] = x.reshape(T, k)
-            if T and T < n_chunks * CHUNK:
-                buf[T:] = buf[T - 1]  # a repeated frame keeps the padding finite
-            padded.append(buf)
-        outs = [np.empty((n_chunks * CHUNK, k)) for k in self._sizes_out]
+        frames = np.empty((n_chunks * CHUNK, sum(self._sizes_in)))
+        at = np.cumsum((0, *self._sizes_in))
+        for x, lo, hi in zip(inputs, at[:-1], at[1:], strict=True):
+            frames[:T, lo:hi] = x.reshape(T, hi - lo)
+        if T < n_chunks * CHUNK:
+            frames[T:] = frames[T - 1] if T else 0.0  # a repeated frame keeps the padding finite
+        out = np.empty((n_chunks * CHUNK, sum(self._sizes_out)))
         for c in range(n_chunks):  # each chunk's rows are contiguous: read and written in place
             rows = slice(c * CHUNK, (c + 1) * CHUNK)
-            for i, x in enumerate(padded):
-                bind_buffer(self._buffer, i, x[rows])
-            for i, o in enumerate(outs):
-                bind_buffer(self._buffer, i, o[rows], result=True)
+            bind_buffer(self._buffer, 0, frames[rows])
+            bind_buffer(self._buffer, 0, out[rows], result=True)
             self._trigger()
-        return [o[:T] for o in outs]
+        at = np.cumsum((0, *self._sizes_out))
+        return [out[:T, lo:hi] for lo, hi in pairwise(at)]
 
     def prepare(
         self,

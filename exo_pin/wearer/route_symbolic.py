@@ -203,11 +203,14 @@ def _placements(
     return limi, omi
 
 
-def route_function(wm: WearerModel, layout: RouteLayout) -> ca.Function:
+def route_function(
+    wm: WearerModel, layout: RouteLayout
+) -> tuple[ca.Function, tuple[int, ...], tuple[int, ...]]:
     """The route of one frame as a CasADi function (see the module text):
-    ``(q, v, a, wrenches, shares, J, parameters) -> (q_p, v_p, a_p, gaps, W, u_0, λ_0, u_s, λ_s,
-    C)``: ``u = Jᵀ·(τ − Cᵀ·λ)`` the wearer's generalized forces through the pins without CS force
-    and ``_s`` their slope per side and newton of CS force."""
+    ``(frame, parameters) -> out`` with ``frame = (q, v, a, wrenches, shares, J)`` and ``out =
+    (q_p, v_p, a_p, gaps, W, u_0, λ_0, u_s, λ_s, C)`` each stacked in one vector (one buffer each
+    way), and the sizes of their parts: ``u = Jᵀ·(τ − Cᵀ·λ)`` the wearer's generalized forces
+    through the pins without CS force, ``_s`` their slope per side and newton of CS force."""
     model = wm.model
     joints = layout.joints
     nq, nv, pas, act = model.nq, model.nv, layout.pas, layout.act
@@ -326,5 +329,9 @@ def route_function(wm: WearerModel, layout: RouteLayout) -> ca.Function:
         outs += [Jt @ tau0, lam0, ca.vertcat(*resp_u), ca.vertcat(*resp_l), ca.vec(Ct)]
     else:
         outs += [Jt @ tau] + [ca.SX.zeros(0, 1)] * 4
-    inputs = [qh, vh, ah, ca.vec(fl), share, ca.vec(Jt), par]
-    return ca.Function("wearer_route", inputs, outs, {"cse": True})
+    parts_in = [qh, vh, ah, ca.vec(fl), share, ca.vec(Jt)]
+    outs = [ca.densify(o) for o in outs]
+    fun = ca.Function(
+        "wearer_route", [ca.vertcat(*parts_in), par], [ca.vertcat(*outs)], {"cse": True}
+    )
+    return fun, tuple(int(x.numel()) for x in parts_in), tuple(int(o.numel()) for o in outs)
