@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -36,10 +39,22 @@ def test_non_contiguous_arrays_are_refused() -> None:
         bind_buffer(buf, 0, np.zeros((3, 2))[:, 0])
 
 
+PROBE = """
+import casadi as ca, numpy as np
+x = ca.SX.sym("x", 3)
+buf, run = ca.Function("f", [x], [2 * x]).buffer()
+a, r = np.ones(3), np.zeros(3)
+buf.set_arg(0, memoryview(a), a.nbytes)
+buf.set_res(0, memoryview(r), r.nbytes)
+run()
+assert np.array_equal(r, 2 * a)
+"""
+
+
 def test_the_documented_three_argument_form_is_still_refused() -> None:
-    """The workaround in bind_buffer: when this fails, CasADi's binding accepts the documented
-    ``set_arg(i, buffer, size)`` and the two-argument call there may go."""
-    buf, _ = _function().buffer()
-    a = np.zeros(3)
-    with pytest.raises(NotImplementedError):
-        buf.set_arg(0, memoryview(a), a.nbytes)
+    """The workaround in bind_buffer. CasADi 3.8.2 refuses the documented ``set_arg(i, buffer,
+    size)`` (NotImplementedError), and in some states crashes in it; so the probe runs in its
+    own process. When it succeeds, the two-argument call in bind_buffer may go."""
+    run = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, timeout=120)
+    assert run.returncode != 0, "CasADi now takes set_arg(i, buffer, size): drop the workaround"
+    assert "NotImplementedError" in run.stderr or run.returncode < 0, run.stderr[-2000:]

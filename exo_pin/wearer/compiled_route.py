@@ -21,8 +21,8 @@ chunk through CasADi's buffer interface, which reads and writes the NumPy arrays
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from itertools import pairwise
 from dataclasses import dataclass, field
+from itertools import pairwise
 
 import casadi as ca
 import numpy as np
