@@ -182,3 +182,19 @@ def test_the_cuff_limits_and_the_design_problem_from_either_route() -> None:
         close(a.base, b.base, f"{a.name} base")
         close(a.slope, b.slope, f"{a.name} slope")
         assert a.limit == b.limit
+
+
+def test_without_a_c_compiler_the_same_numbers(monkeypatch: pytest.MonkeyPatch) -> None:
+    """No compiler on the machine: a warning, and CasADi's own evaluation of the same function
+    (slower, the same numbers)."""
+    from exo_pin.symbolic import codegen
+    from exo_pin.wearer import compiled_route
+
+    monkeypatch.setattr(compiled_route, "_FUNCTIONS", {})
+    monkeypatch.setattr(codegen.shutil, "which", lambda _name: None)
+    tr = trial("Gait10dof18musc")
+    wm = build_wearer(tr.human, load_mount(), load_params().replace(a5_mm=40.0), load_kg=20.0)
+    with pytest.warns(codegen.CompilationFallbackWarning, match="no C compiler"):
+        route = CompiledRoute(wm, bodies(tr))
+    assert_same(wm, tr, route, {s: SpringLaw.from_user(2.0, 10.0, leg.L_ref_m)
+                                for s, leg in wm.legs.items()})  # fmt: skip
