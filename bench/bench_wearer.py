@@ -76,7 +76,7 @@ def run() -> list[Row]:
             res = r.run(inp, stroke_check=False)
             design_problem(w, res.motion, None, trial.v, cols, bounds,
                            moments=(res.u_base, res.u_slope))  # fmt: skip
-            strap_limits(w, res.motion, None, None, res.moments(w))
+            strap_limits(w, res.motion, None, None, res.moments(w), res.pin_slope)
         else:
             mo = follow(w, trial.time_s, trial.q, trial.v, trial.a, stroke_check=False)
             aug = augment(w, trial.loads, added_wrench(w, mo))

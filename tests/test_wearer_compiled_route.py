@@ -176,7 +176,7 @@ def test_the_cuff_limits_and_the_design_problem_from_either_route() -> None:
     close(got.g, ref.g, "g")
     close(got.x_m, ref.x_m, "x")
     want = strap_limits(wm, mo, aug.loads, None)
-    have = strap_limits(wm, res.motion, None, None, res.moments(wm))
+    have = strap_limits(wm, res.motion, None, None, res.moments(wm), res.pin_slope)
     assert [lim.name for lim in have] == [lim.name for lim in want] and len(want) > 0
     for a, b in zip(have, want, strict=True):
         close(a.base, b.base, f"{a.name} base")

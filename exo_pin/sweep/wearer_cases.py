@@ -175,7 +175,8 @@ def design_cases(
             moments=(res.u_base, res.u_slope),
         )  # fmt: skip
         if setting.cuff_limits:  # as optimise --wearer: the cuffs' limits bind the spring
-            p = replace(p, limits=strap_limits(wm, mo, None, None, res.moments(wm)))
+            lim = strap_limits(wm, mo, None, None, res.moments(wm), res.pin_slope)
+            p = replace(p, limits=lim)
         out.problems.append(p)
         out.lengths.append(mo.cs_length_m)
         if by_muscles:

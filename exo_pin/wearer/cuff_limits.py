@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .cuff_straps import Attachment
-from .cuffs import cuff_response, cuff_wrenches
+from .cuffs import added_kinematics, cuff_response, cuff_wrenches
 from .device import WearerModel
 from .inverse import WearerMoments
 from .motion import WearerMotion
@@ -26,6 +26,7 @@ def cuff_limits(
     moments: WearerMoments,
     attachments: tuple[Attachment, ...],
     sides: tuple[str, ...] | None = None,
+    pin_slope: dict[str, np.ndarray] | None = None,
 ) -> tuple[LinearLimit, ...]:
     """Per strap with a limit: ``cuff <name> <side> axial`` (``|axial| ≤ axial_limit_N``) and
     ``cuff <name> <side> pressure`` (``|normal| ≤ pressure_limit_kPa·area``, in N; ``scale``
@@ -36,10 +37,12 @@ def cuff_limits(
         moments: the moments without spring on that motion (the limits' ``base``).
         attachments: the straps.
         sides: the order of the slopes' rows (default: ``wm.legs``'s, as the spring design's).
+        pin_slope: the pin reactions' slope per side, when known (the compiled route's).
     """
     order = tuple(wm.legs) if sides is None else sides
-    base = cuff_wrenches(wm, motion, moments, attachments)
-    slopes = cuff_response(wm, motion, attachments)
+    kin = added_kinematics(wm, motion)  # once, for the base and every slope
+    base = cuff_wrenches(wm, motion, moments, attachments, kin=kin)
+    slopes = cuff_response(wm, motion, attachments, pin_slope=pin_slope, kin=kin)
     out = []
     for c in base.cuffs:
         a = c.attachment

@@ -37,17 +37,18 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ..dynamics.tree_batch import TreeBatch
+from ..dynamics.tree_batch import TreeBatch, TreeKinematics
 from ..errors import WearerError
 from .cuff_straps import Attachment
 from .device import WearerModel
-from .inverse import WearerMoments, wearer_moments
+from .inverse import WearerMoments, pin_force_response
 from .motion import WearerMotion
 
 __all__ = [
     "CUFF_ASSUMPTIONS",
     "CuffLoad",
     "CuffLoads",
+    "added_kinematics",
     "cuff_response",
     "cuff_wrenches",
     "device_side_wrenches",
@@ -117,18 +118,29 @@ def _joint(wm: WearerModel, body: str) -> int:
 
 
 def device_side_wrenches(
-    wm: WearerModel, motion: WearerMotion, pin_forces: Array
+    wm: WearerModel,
+    motion: WearerMotion,
+    pin_forces: Array,
+    *,
+    kin: TreeKinematics | None = None,
+    inertial: bool = True,
 ) -> tuple[Array, Array]:
     """Per human joint of ``wm.added``, the wrench the straps on that body must put on the
     device parts carried by it: force and moment about the world origin, ``(T, njoints_h, 3)``.
 
     Each body's ``(m·(a − g), ḣ)`` minus the pin forces on it; the rear chains' joints are
     summed into the body they hang from (the trunk: their hinges at ``O`` on the back frame),
-    which also takes minus the couple the in-plane pins put on the device's plane.
+    which also takes minus the couple the in-plane pins put on the device's plane. Without
+    ``inertial`` the parts are massless (the pin forces alone: a slope per newton of CS force).
+    ``kin``: the added tree's kinematics at the motion's states, when already made.
     """
-    tb = TreeBatch(wm.added)
-    kin = tb.kinematics(motion.q, motion.v, motion.a)
-    f, m = tb.body_wrenches(kin)
+    tb = TreeBatch.of(wm.added)
+    if kin is None:
+        kin = added_kinematics(wm, motion)
+    if inertial:
+        f, m = tb.body_wrenches(kin)
+    else:
+        f, m = np.zeros(kin.p.shape), np.zeros(kin.p.shape)
     R = tb.frame_placements(kin, wm.base_frame)[0]
     base = int(wm.added.frames[wm.base_frame].parentJoint)
     k = 0
@@ -152,6 +164,15 @@ def device_side_wrenches(
         f[:, parent] += f[:, i]
         m[:, parent] += m[:, i]
     return f[:, :nj], m[:, :nj]
+
+
+def added_kinematics(wm: WearerModel, motion: WearerMotion) -> TreeKinematics:
+    """The added tree's kinematics at the motion's states (the motion's own when it has them:
+    the added tree has the combined model's joints)."""
+    tb = TreeBatch.of(wm.added)
+    if motion.kinematics is not None and tb.same_joints(TreeBatch.of(wm.model)):
+        return motion.kinematics
+    return tb.kinematics(motion.q, motion.v, motion.a)
 
 
 def _check_straps(wm: WearerModel, attachments: tuple[Attachment, ...]) -> dict[int, Attachment]:
@@ -194,17 +215,33 @@ def cuff_wrenches(
     motion: WearerMotion,
     moments: WearerMoments,
     attachments: tuple[Attachment, ...],
+    *,
+    kin: TreeKinematics | None = None,
 ) -> CuffLoads:
-    """Per strap and frame, the wrench on the wearer at the attachment point.
+    """Per strap and frame, the wrench on the wearer at the attachment point (``kin``: the
+    added tree's kinematics at the motion's states, when already made).
 
     Raises:
         WearerError: a strap names a body the model does not have, two straps hold the same
             body, or a body carrying device parts (or the load) has no strap.
     """
+    return _cuff_loads(wm, motion, moments.pin_forces, attachments, kin, inertial=True)
+
+
+def _cuff_loads(
+    wm: WearerModel,
+    motion: WearerMotion,
+    pin_forces: Array,
+    attachments: tuple[Attachment, ...],
+    kin: TreeKinematics | None,
+    *,
+    inertial: bool,
+) -> CuffLoads:
     by_joint = _check_straps(wm, attachments)
-    fd, md = device_side_wrenches(wm, motion, moments.pin_forces)
-    tb = TreeBatch(wm.model)
-    kin = tb.kinematics(motion.q)
+    if kin is None:
+        kin = added_kinematics(wm, motion)
+    fd, md = device_side_wrenches(wm, motion, pin_forces, kin=kin, inertial=inertial)
+    tb = TreeBatch.of(wm.added)  # the combined model's joints: the same placements
     out = []
     for j, att in by_joint.items():
         Rb, pb = tb.frame_placements(kin, wm.human.body_frame[att.body])
@@ -244,16 +281,25 @@ def massless_device(wm: WearerModel) -> WearerModel:
 
 
 def cuff_response(
-    wm: WearerModel, motion: WearerMotion, attachments: tuple[Attachment, ...]
+    wm: WearerModel,
+    motion: WearerMotion,
+    attachments: tuple[Attachment, ...],
+    *,
+    pin_slope: dict[str, Array] | None = None,
+    kin: TreeKinematics | None = None,
 ) -> dict[str, CuffLoads]:
     """Per side, the change of every strap's wrench per newton of that side's CS force (its
     slope: the straps are affine in the CS forces, through the pin reactions), for constraints
-    on the cuffs in a spring's design: ``W(F) = W(0) + Σ_side F_side(t)·slope_side(t)``."""
-    light = massless_device(wm)
-    T = len(motion.time_s)
-    no_loads: list[list] = [[] for _ in range(T)]
-    out = {}
-    for side in wm.legs:
-        unit = wearer_moments(light, motion, no_loads, forces={side: np.ones(T)})
-        out[side] = cuff_wrenches(light, motion, unit, attachments)
-    return out
+    on the cuffs in a spring's design: ``W(F) = W(0) + Σ_side F_side(t)·slope_side(t)``.
+
+    The pin reactions' slope per side is :func:`~exo_pin.wearer.inverse.pin_force_response`
+    (no inverse dynamics: the unit force on the slide, through the pins) unless given
+    (``pin_slope``: the compiled route's); the parts' inertia has no share in a slope.
+    """
+    slope = pin_slope if pin_slope is not None else pin_force_response(wm, motion)
+    if kin is None:
+        kin = added_kinematics(wm, motion)
+    return {
+        side: _cuff_loads(wm, motion, slope[side], attachments, kin, inertial=False)
+        for side in wm.legs
+    }

@@ -34,6 +34,7 @@ __all__ = [
     "WearerMoments",
     "end_stop_forces",
     "external_wrenches",
+    "pin_force_response",
     "spring_response",
     "wearer_moments",
 ]
@@ -147,6 +148,18 @@ def _through_the_pins(
     Ct = np.transpose(C[:, :, pas], (0, 2, 1))
     lam = np.asarray(np.linalg.solve(Ct, tau[:, pas, None])[..., 0], dtype=np.float64)
     return tau - np.einsum("tki,tk->ti", C, lam), lam
+
+
+def pin_force_response(wm: WearerModel, motion: WearerMotion) -> dict[str, NDArray[np.float64]]:
+    """Per side, the change of the pin reactions λ per newton of that side's CS force,
+    ``(T, 4·sides)``: λ is affine in the CS forces and this is its slope (the unit force on the
+    slide, through the pins)."""
+    out = {}
+    for s, leg in wm.legs.items():
+        tau = np.zeros((len(motion.time_s), wm.model.nv))
+        tau[:, leg.v_idx[3]] = -1.0
+        out[s] = _through_the_pins(wm, motion, tau)[1]
+    return out
 
 
 def spring_response(wm: WearerModel, motion: WearerMotion) -> dict[str, NDArray[np.float64]]:

@@ -195,7 +195,7 @@ def optimise_for_wearer(
             p = design_problem(wm, mo, None, v, columns, b, compression_only=compression_only,
                                moments=(res.u_base, res.u_slope))  # fmt: skip
             if cuff_limits:
-                lim = strap_limits(wm, mo, None, pressure_limit_kPa, res.moments(wm))
+                lim = strap_limits(wm, mo, None, pressure_limit_kPa, res.moments(wm), res.pin_slope)
                 p = replace(p, limits=lim)
             k, f0 = exact_optimum(p, objective)
             cache[a5] = (p, k, f0, p.value(objective, k, f0))
@@ -251,12 +251,17 @@ def wearer_bounds(params: LegParams) -> DesignBounds:
 
 
 def strap_limits(
-    wm: Any, motion: Any, loads: Any, pressure_limit_kPa: float | None, moments: Any = None
+    wm: Any,
+    motion: Any,
+    loads: Any,
+    pressure_limit_kPa: float | None,
+    moments: Any = None,
+    pin_slope: Any = None,
 ) -> tuple[LinearLimit, ...]:
     """Every strap's axial and pressure limit as constraints of the spring design; the moments
     without spring are :func:`~exo_pin.wearer.inverse.wearer_moments` on ``loads`` (the feet's
     loads with the added bodies carried) unless given (the compiled route's, ``loads`` then
-    unused)."""
+    unused, with its pin reactions' slope ``pin_slope``)."""
     from .cuff_limits import cuff_limits
     from .cuff_straps import default_attachments, device_straps
     from .inverse import wearer_moments
@@ -266,7 +271,7 @@ def strap_limits(
         straps = tuple(replace(a, pressure_limit_kPa=pressure_limit_kPa) for a in straps)
     if moments is None:
         moments = wearer_moments(wm, motion, loads)
-    return cuff_limits(wm, motion, moments, straps)
+    return cuff_limits(wm, motion, moments, straps, pin_slope=pin_slope)
 
 
 def _search_a5(
