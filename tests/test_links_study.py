@@ -18,28 +18,30 @@ def study():
 
 
 def test_summary_is_the_arrays(study):
-    for k, lk in study.summary["links"].items():
-        sig = study.stress_Pa[k]
-        assert abs(lk["peak_stress_Pa"]["value"]) == np.max(np.abs(sig))
-        assert lk["safety_factor_yield"] == pytest.approx(276e6 / np.max(np.abs(sig)), rel=1e-15)
-        assert lk["max_compression_N"] == max(0.0, -float(np.min(study.N_N[k])))
-        margin = lk["buckling_margin"]
+    for k, summary in study.summary.links.items():
+        lk, sig = summary.strength, study.stress_Pa[k]
+        assert abs(lk.peak_stress_Pa.value) == np.max(np.abs(sig))
+        assert lk.safety_factor_yield == pytest.approx(276e6 / np.max(np.abs(sig)), rel=1e-15)
+        assert lk.max_compression_N == max(0.0, -float(np.min(study.N_N[k])))
+        margin = lk.buckling_margin
         if margin is not None:
-            assert margin == pytest.approx(lk["euler_critical_load_N"] / lk["max_compression_N"])
+            assert lk.euler_critical_load_N is not None
+            assert margin == pytest.approx(lk.euler_critical_load_N / lk.max_compression_N)
 
 
 def test_tube_scan_change_grows_as_the_tube_shrinks(study):
-    rows = study.summary["tube_scan"]
-    change = [max(r["torque_change_pct"]) for r in rows]
-    f1 = [r["first_frequency_l4_hz"] for r in rows]
+    rows = study.summary.tube_scan
+    assert rows is not None
+    change = [max(r.torque_change_pct) for r in rows]
+    f1 = [r.first_frequency_l4_hz for r in rows]
     assert np.all(np.diff(f1) < 0)
     assert np.all(np.diff(change[:6]) > 0)  # quasi-static range: smaller tube, larger change
     # thin-walled scaling: f1 ∝ √(EI) with the mass kept
     sec = study.section
-    assert rows[0]["first_frequency_l4_hz"] == pytest.approx(
-        study.summary["links"]["l4"]["flexible"]["frequencies_hz"][0], rel=1e-14
-    )
-    assert sec.outer_diameter_mm == rows[0]["outer_diameter_mm"]
+    flexible = study.summary.links["l4"].flexible
+    assert flexible is not None
+    assert rows[0].first_frequency_l4_hz == pytest.approx(flexible.frequencies_hz[0], rel=1e-14)
+    assert sec.outer_diameter_mm == rows[0].outer_diameter_mm
 
 
 def test_csv_rows_layout(study):

@@ -184,16 +184,19 @@ def test_summary_and_modes() -> None:
     wm, cond = _case("2d")
     section = TubeSection()
     st = run_wearer_links(wm, cond.motion, cond.moments, section, "r", stride_period_s=1.1)
-    l4 = st.summary["links"]["l4"]
-    fl = l4["flexible"]
+    l4 = st.links["l4"]
+    fl = l4.flexible
+    assert fl is not None and fl.frequencies_hz is not None and fl.frequencies_fe_hz is not None
     mu = st.loads["l4"].mass_kg / st.loads["l4"].length_m
     f1 = np.pi**2 * np.sqrt(section.EI_Nm2 / (mu * st.loads["l4"].length_m ** 4)) / (2 * np.pi)
-    assert fl["frequencies_hz"][0] == pytest.approx(f1, rel=1e-12)
-    assert fl["frequencies_fe_hz"][0] == pytest.approx(f1, rel=1e-6)
-    assert fl["first_mode_over_fundamental"] == pytest.approx(f1 * 1.1, rel=1e-12)
+    assert fl.frequencies_hz[0] == pytest.approx(f1, rel=1e-12)
+    assert fl.frequencies_fe_hz[0] == pytest.approx(f1, rel=1e-6)
+    assert fl.first_mode_over_fundamental == pytest.approx(f1 * 1.1, rel=1e-12)
     peak = max(abs(v) for v in st.stress_Pa["l4"].ravel())
-    assert l4["safety_factor_yield"] == pytest.approx(section.yield_Pa / peak, rel=1e-12)
-    json.dumps(st.summary)
+    assert l4.strength.safety_factor_yield == pytest.approx(section.yield_Pa / peak, rel=1e-12)
+    assert st.stride_period_s == 1.1 and st.stride_from_heel_strikes
+    for link in st.links.values():  # every link's record is plain JSON
+        assert json.loads(json.dumps(link.record())) == link.record()
     with pytest.raises(ExoPinError, match=r"no device leg on side 'x'; the model has \['l', 'r'\]"):
         wearer_link_loads(wm, cond.motion, cond.moments, "x")
     with pytest.raises(ExoPinError, match="at least 21, got 5"):

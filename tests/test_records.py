@@ -1,9 +1,12 @@
 """The typed records: what a command writes is its library summary's ``record()``, key for key.
 
 For ``exo-pin id``, ``exo-pin wearer``, ``exo-pin optimise`` (on a gait) and ``exo-pin optimise
---wearer``, the same run through the library gives the same ``summary.json`` / ``optimise.json``
-(the CLI only parses, calls the library and prints). Every value is compared exactly: the same
-inputs, through the same functions, give the same numbers.
+--wearer``, ``exo-pin links`` (on a gait and ``--wearer``), ``exo-pin sweep`` (on gaits and
+``--wearer``) and ``exo-pin pipeline``'s wearer stage, the same run through the library gives the
+same ``summary.json`` / ``optimise.json`` / ``links.json`` / ``best.json`` (the CLI only parses,
+calls the library and prints). Every value is compared exactly: the same inputs, through the
+same functions, give the same numbers. Every record is plain JSON: it reads back equal to itself
+(no tuples, no NumPy scalars, string keys).
 """
 
 from __future__ import annotations
@@ -31,7 +34,22 @@ def _as_json(record: dict[str, Any]) -> Any:
     return json.loads(json.dumps(record))
 
 
+def _plain(value: Any, where: str = "record") -> None:
+    """``value`` is made of what ``json`` writes and reads back as it is."""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            assert isinstance(k, str), f"{where}: key {k!r} is not a string"
+            _plain(v, f"{where}.{k}")
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _plain(v, f"{where}[{i}]")
+    else:
+        assert value is None or type(value) in (str, int, float, bool), f"{where}: {value!r}"
+
+
 def _same(library: dict[str, Any], written: Path) -> None:
+    _plain(library)
+    assert json.loads(json.dumps(library)) == library  # the record round-trips JSON
     got = json.loads(written.read_text())
     lib = _as_json(library)
     assert list(lib) == list(got)  # the same keys, in the same order
@@ -185,3 +203,86 @@ def test_the_wearer_design_record_is_the_library_record(tmp_path, capsys, trial)
     )  # fmt: skip
     _same(summary.record(), tmp_path / "optimise.json")
     assert summary.main.load_kg == 10.0 and summary.record()["without_load"]["load_kg"] == 0.0
+
+
+def test_the_links_record_is_the_library_record(tmp_path, capsys) -> None:
+    from exo_pin.dynamics.spring import SpringLaw
+    from exo_pin.gait import load_gait_input
+    from exo_pin.links.sections import load_section
+    from exo_pin.links.study import run_links_study
+    from exo_pin.links.summary import LinksSummary
+    from exo_pin.mechanism.leg import load_leg
+    from exo_pin.study.torques import run_torque_study
+
+    argv = ["links", "--samples", "40", "--stiffness", "4", "--compression-only"]
+    assert main([*argv, "--out", str(tmp_path)]) == 0
+    capsys.readouterr()
+    mech = load_leg()
+    spring = SpringLaw.from_user(
+        4.0, mech.params.F0_N, mech.reference_length_m, compression_only=True
+    )
+    torques = run_torque_study(load_gait_input(None), spring, n_samples=40, mech=mech)
+    summary = run_links_study(torques, load_section()).summary
+    assert isinstance(summary, LinksSummary)
+    _same(summary.record(), tmp_path / "links.json")
+    # typed: the rigid loads balance at every link's far pin, and the CS members overlap
+    assert all(c.passed for c in summary.self_checks) and len(summary.self_checks) == 9
+    for name, link in summary.links.items():
+        assert link.strength.check_end_force_mismatch_N < 1e-6, name
+        pinned = name in ("l4", "l5")
+        assert (link.flexible is not None) is pinned
+        assert (link.min_slide_overlap_m is not None) is not pinned
+    assert summary.spring.compression_only and summary.n_samples == 40
+
+
+def test_the_wearer_links_record_is_the_library_record(tmp_path, capsys, trial) -> None:
+    from exo_pin.dynamics.spring import SpringLaw
+    from exo_pin.links.sections import load_section
+    from exo_pin.mechanism.params import DEFAULT_PARAMS_PATH, load_params
+    from exo_pin.selfcheck import loop_residual_check
+    from exo_pin.wearer.device import build_wearer
+    from exo_pin.wearer.device_file import load_device
+    from exo_pin.wearer.fit import fit_to_trial
+    from exo_pin.wearer.links import (
+        links_run,
+        run_wearer_links,
+        stride_period,
+        summarise_wearer_links,
+    )
+    from exo_pin.wearer.links_summary import WearerLinksSummary
+    from exo_pin.wearer.mount import load_mount
+    from exo_pin.wearer.study import leg_laws, run_condition
+
+    argv = ["links", "--wearer", str(SETUP), "--side", "r", "--load-kg", "10"]
+    assert main([*argv, "--out", str(tmp_path)]) == 0
+    capsys.readouterr()
+    params, mount = load_params(), load_mount().only("r")
+    parts, section = load_device(None, params), load_section(DEFAULT_PARAMS_PATH)
+    spring = SpringLaw.from_user(params.k_N_per_mm, params.F0_N, compression_only=False)
+    fit = fit_to_trial(
+        trial.human, mount, params, trial.time_s, trial.q, trial.v, trial.a,
+        parts=parts, section=section, source=trial.source,
+    )  # fmt: skip
+    wm = build_wearer(trial.human, mount, fit.params, load_kg=10.0, parts=parts, section=section)
+    cond = run_condition(
+        "exo_load", wm, trial.time_s, trial.q, trial.v, trial.a, trial.loads,
+        leg_laws(spring, wm), source=trial.source, stroke_check=True,
+    )  # fmt: skip
+    study = run_wearer_links(
+        wm, cond.motion, cond.moments, section, "r", stride_period_s=stride_period(trial, "r")
+    )
+    run = links_run(
+        str(SETUP), trial, wm, cond, mount_file=mount.path, device_file=parts.path, fit=fit
+    )
+    residual = loop_residual_check(cond.motion.residual_m, len(trial.time_s))
+    summary = summarise_wearer_links(study, run, spring, [residual])
+    assert isinstance(summary, WearerLinksSummary)
+    _same(summary.record(), tmp_path / "r" / "links.json")
+    assert not (tmp_path / "l").exists()
+    # typed: a full stride between two heel strikes, the first modes far above its fundamental
+    assert summary.stride_from_heel_strikes and 0.8 < summary.stride_period_s < 1.6
+    for name in ("l4", "l5"):
+        flexible = summary.links[name].flexible
+        assert flexible is not None and flexible.first_mode_over_fundamental is not None
+        assert flexible.first_mode_over_fundamental > 100
+    assert summary.run.load_kg == 10.0 and summary.run.condition == "exo_load"

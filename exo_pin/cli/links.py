@@ -10,15 +10,12 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from ._args import number_arg
 from ._clock import elapsed_s
 from ._outputs import add_output_options
 from ._wearer_args import add_device_args
-
-if TYPE_CHECKING:
-    from ..wearer.trial import WearerTrial
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -121,13 +118,10 @@ def run(args: argparse.Namespace) -> int:
 
     from ..dynamics.spring import SpringLaw
     from ..gait.gait_input import load_gait_input
-    from ..links.checks import links_checks
     from ..links.sections import load_section
     from ..links.study import csv_rows, format_summary, run_links_study
-    from ..mechanism.closure import worst_loop_residual
     from ..mechanism.leg import load_leg
     from ..report.links_plots import plot_deflection, plot_envelope
-    from ..selfcheck import checks_record, loop_residual_check
     from ..study.torques import DEFAULT_SAMPLES, MIN_SAMPLES, run_torque_study
     from ._outputs import enforce_checks, in_range, output_folder
 
@@ -153,25 +147,15 @@ def run(args: argparse.Namespace) -> int:
             gait, spring, n_samples=n, mech=mech, check_stroke=not args.no_stroke_check
         )
         study = run_links_study(torques, section, n_stations=args.stations, n_modes=args.modes)
-        q = torques.result.motion.q
-        checks = [loop_residual_check(worst_loop_residual(mech, q), q.shape[0])]
-        checks += links_checks(study)
-        summary = dict(study.summary)
-        summary["gait"] = gait.record(n)
-        summary["spring"] = {
-            "k_N_per_mm": spring.k_N_per_mm,
-            "F0_N": spring.F0_N,
-            "compression_only": spring.compression_only,
-        }
-        summary["wearer"] = "see exo-pin links --wearer SETUP.xml for the device on the wearer"
-        summary["self_checks"] = checks_record(checks)
+        summary = study.summary
         print()
         print(format_summary(summary))
         print()
-        enforce_checks(checks, args)
+        enforce_checks(summary.self_checks, args)
         print("[3/4] writing links.csv and links.json", flush=True)
         csv_path = folder.write_text("links.csv", _csv_text(*csv_rows(study)))
-        json_path = folder.write_text("links.json", json.dumps(summary, indent=2) + "\n")
+        record = json.dumps(summary.record(), indent=2) + "\n"
+        json_path = folder.write_text("links.json", record)
         print("[4/4] drawing the figures", flush=True)
         pngs = [
             folder.write_with("links_envelope_l4.png", lambda tmp: plot_envelope(study, tmp, "l4")),
@@ -198,29 +182,24 @@ def _csv_text(table: Any, names: Sequence[str]) -> str:
     return buffer.getvalue()
 
 
-def _stride_period(trial: WearerTrial, side: str) -> float | None:
-    """Heel strike to heel strike of ``side``'s foot in the trial, if it holds a full cycle."""
-    import numpy as np
-
-    for ev in trial.id_result.events:
-        if ev.side == side and len(ev.heel_strikes) >= 2:
-            return float(np.min(np.diff(ev.heel_strikes)))
-    return None
-
-
 def run_wearer(args: argparse.Namespace) -> int:
     """``exo-pin links --wearer SETUP.xml``: the rear chain's loads, the device on the wearer."""
     import json
     from pathlib import Path
-    from typing import cast
 
-    from ..links.loads import LINK_NAMES
     from ..links.sections import load_section
-    from ..links.study import LinksStudy
     from ..report.links_plots import plot_envelope
-    from ..selfcheck import checks_record, loop_residual_check
+    from ..selfcheck import loop_residual_check
     from ..wearer.device import build_wearer
-    from ..wearer.links import plot_wearer_deflection, run_wearer_links, wearer_csv_rows
+    from ..wearer.links import (
+        links_run,
+        plot_wearer_deflection,
+        run_wearer_links,
+        stride_period,
+        summarise_wearer_links,
+        wearer_csv_rows,
+    )
+    from ..wearer.links_summary import format_wearer_links
     from ..wearer.study import leg_laws, run_condition
     from ..wearer.trial import load_trial
     from ._outputs import enforce_checks, output_folder
@@ -243,77 +222,35 @@ def run_wearer(args: argparse.Namespace) -> int:
     written: list[Path] = []
     residual = loop_residual_check(cond.motion.residual_m, len(trial.time_s))
     enforce_checks([residual], args)
+    run = links_run(
+        str(args.wearer), trial, wm, cond, mount_file=mount.path, device_file=opts.parts.path,
+        fit=fit,
+    )  # fmt: skip
     print("[3/3] the links of each device leg: links.csv, links.json, figures", flush=True)
     for side in wm.legs:
         study = run_wearer_links(
             wm, cond.motion, cond.moments, section, side,
-            stride_period_s=_stride_period(trial, side),
+            stride_period_s=stride_period(trial, side),
             n_stations=args.stations, n_modes=args.modes,
         )  # fmt: skip
-        csv_text = _csv_text(*wearer_csv_rows(study))
-        summary = dict(study.summary)
-        summary["wearer"] = {
-            "setup": str(args.wearer),
-            "motion": trial.source,
-            "mount": mount.path,
-            "load_kg": load,
-            "device_file": opts.parts.path,
-            "device_mass_kg": wm.device_mass_kg,
-            "cs_fit": None if fit is None else fit.record(),
-            "condition": cond.name,
-            "loop_residual_m": cond.motion.residual_m,
-        }
-        summary["section"] = {
-            "outer_diameter_mm": section.outer_diameter_mm,
-            "wall_mm": section.wall_mm,
-            "E_GPa": section.E_GPa,
-            "yield_MPa": section.yield_MPa,
-            "assumed": True,
-            "source": section.source,
-        }
-        summary["spring"] = {
-            "k_N_per_mm": spring.k_N_per_mm,
-            "F0_N": spring.F0_N,
-            "compression_only": spring.compression_only,
-        }
-        summary["self_checks"] = checks_record([residual])
-        # the envelope figure reads loads, station_m, N_N, V_N, M_Nm and worst_instant only
-        as_links = cast(LinksStudy, study)
+        summary = summarise_wearer_links(study, run, spring, [residual])
         with output_folder(args, out / side) as folder:
             folder.check_free(*NAMES)
             written += [
-                folder.write_text("links.csv", csv_text),
-                folder.write_text("links.json", json.dumps(summary, indent=2) + "\n"),
+                folder.write_text("links.csv", _csv_text(*wearer_csv_rows(study))),
+                folder.write_text("links.json", json.dumps(summary.record(), indent=2) + "\n"),
                 folder.write_with(
-                    "links_envelope_l4.png", lambda tmp, s=as_links: plot_envelope(s, tmp, "l4")
+                    "links_envelope_l4.png", lambda tmp, s=study: plot_envelope(s, tmp, "l4")
                 ),
                 folder.write_with(
-                    "links_envelope_l5.png", lambda tmp, s=as_links: plot_envelope(s, tmp, "l5")
+                    "links_envelope_l5.png", lambda tmp, s=study: plot_envelope(s, tmp, "l5")
                 ),
                 folder.write_with(
                     "links_deflection.png", lambda tmp, s=study: plot_wearer_deflection(s, tmp)
                 ),
             ]
-        print(f"\nside {side}: peak over the trial (station [mm] from the first end)")
-        for k in LINK_NAMES:
-            lk = summary["links"][k]
-            sf, bm = lk["safety_factor_yield"], lk["buckling_margin"]
-            print(
-                f"  {k:<12}|N| {abs(lk['peak_N_N']['value']):8.1f} N  |V| "
-                f"{abs(lk['peak_V_N']['value']):7.1f} N  |M| {abs(lk['peak_M_Nm']['value']):6.2f}"
-                f" N·m at {lk['peak_M_Nm']['station_m'] * 1000:4.0f}  |σ| "
-                f"{abs(lk['peak_stress_Pa']['value']) * 1e-6:6.2f} MPa  SF "
-                f"{sf:6.1f}  buckling {'-' if bm is None else f'{bm:.0f}'}"
-            )
-        for k in ("l4", "l5"):
-            fl = summary["links"][k]["flexible"]
-            if fl.get("frequencies_hz"):
-                print(
-                    f"  {k}: modes {', '.join(f'{f:.1f}' for f in fl['frequencies_hz'])} Hz "
-                    f"= {fl['first_mode_over_fundamental']:.0f}× the gait's fundamental; "
-                    f"quasi-static deflection {abs(fl['quasi_static_deflection_max_m']) * 1e6:.1f}"
-                    " µm"
-                )
+        print()
+        print(format_wearer_links(summary))
     print()
     for p in written:
         print(f"wrote {p}")

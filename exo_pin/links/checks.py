@@ -13,7 +13,7 @@ import numpy as np
 
 from ..selfcheck import Check, at_most
 from .loads import LINK_NAMES
-from .study import LinksStudy
+from .profiles import LinkProfiles
 
 __all__ = ["END_MISMATCH_REL", "links_checks"]
 
@@ -22,7 +22,7 @@ END_MISMATCH_REL = 1e-9
 of that reaction times the link's length for the moment [N·m]); at least 1 N (1 N·m) of scale."""
 
 
-def links_checks(study: LinksStudy) -> list[Check]:
+def links_checks(study: LinkProfiles) -> list[Check]:
     """Per link: the end force and end moment mismatch against their limits."""
     hint = "the link loads do not balance: report this with the inputs"
     out: list[Check] = []

@@ -15,6 +15,7 @@ torques ``u`` and the pin reactions ``λ`` of the flexible chain.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -144,7 +145,7 @@ class FlexibleResult:
 def flexible_torques(
     mech: Leg,
     result: TorqueResult,
-    loads: dict[str, LinkLoads],
+    loads: Mapping[str, LinkLoads],
     section: TubeSection,
     period_s: float,
     *,

@@ -10,6 +10,7 @@ import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -97,6 +98,19 @@ class TubeSection:
     def EI_Nm2(self) -> float:
         """The bending stiffness ``E·I`` [N·m²]."""
         return self.E_Pa * self.second_moment_m4
+
+    def record(self, *, derived: bool = True) -> dict[str, Any]:
+        """The tube as ``links.json`` records it (the area and second moment when
+        ``derived``); its values are assumed."""
+        out: dict[str, Any] = {
+            "outer_diameter_mm": self.outer_diameter_mm,
+            "wall_mm": self.wall_mm,
+            "E_GPa": self.E_GPa,
+            "yield_MPa": self.yield_MPa,
+        }
+        if derived:
+            out |= {"area_m2": self.area_m2, "second_moment_m4": self.second_moment_m4}
+        return out | {"assumed": True, "source": self.source}
 
     def with_changes(self, **changes: float) -> TubeSection:
         """A copy with some fields changed (validated again)."""

@@ -13,12 +13,13 @@ from ..figures import constrained_figure, save_png
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from ..links.profiles import LinkProfiles
     from ..links.study import LinksStudy
 
 __all__ = ["deflection_figure", "envelope_figure", "plot_deflection", "plot_envelope"]
 
 
-def envelope_figure(study: LinksStudy, link: str = "l4") -> Figure:
+def envelope_figure(study: LinkProfiles, link: str = "l4") -> Figure:
     """``N``, ``V``, ``M`` along a link: the band over the cycle, the worst instant drawn and
     each quantity's peak marked (the study's force cloud over ``l4``)."""
     ld = study.loads[link]
@@ -83,7 +84,7 @@ def deflection_figure(study: LinksStudy) -> Figure:
     return fig
 
 
-def plot_envelope(study: LinksStudy, path: str | Path, link: str = "l4") -> Path:
+def plot_envelope(study: LinkProfiles, path: str | Path, link: str = "l4") -> Path:
     return save_png(envelope_figure(study, link), path)
 
 

@@ -18,33 +18,49 @@ are not part of ``N``, ``V``, ``M``.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..errors import ExoPinError
-from ..links.flexible import ModalBeam, fe_frequencies_hz
 from ..links.loads import LINK_LENGTH, LINK_NAMES, LinkLoads, point_loads
-from ..links.sections import (
-    TubeSection,
-    critical_load_N,
-    extreme_fibre_stress_Pa,
-    pinned_deflection_m,
-)
+from ..links.profiles import PINNED_LINKS, LinkProfiles, check_stations, link_profiles
+from ..links.sections import TubeSection
 from ..numbers import fixed
 from .device import WearerModel
 from .inverse import WearerMoments
+from .links_summary import (
+    WearerLinksRun,
+    WearerLinksSummary,
+    WearerLinkSummary,
+    wearer_link_summary,
+)
 from .motion import WearerMotion
 
-__all__ = ["WearerLinksStudy", "run_wearer_links", "wearer_csv_rows", "wearer_link_loads"]
+if TYPE_CHECKING:
+    from ..dynamics.spring import SpringLaw
+    from ..selfcheck import Check
+    from .fit import CSFit
+    from .study import Condition
+    from .trial import WearerTrial
+
+__all__ = [
+    "WearerLinksStudy",
+    "links_run",
+    "plot_wearer_deflection",
+    "run_wearer_links",
+    "stride_period",
+    "summarise_wearer_links",
+    "wearer_csv_rows",
+    "wearer_link_loads",
+]
 
 _BODY = {"l4": "rear_hip", "l5": "rear_knee", "cs_cylinder": "cs_hinge", "cs_rod": "cs_slide"}
-_FINE = 401
-_FLEXIBLE = ("l4", "l5")
 
 
 def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -143,86 +159,22 @@ def wearer_link_loads(
 
 
 @dataclass(frozen=True)
-class WearerLinksStudy:
-    """One device leg's links on the wearer.
+class WearerLinksStudy(LinkProfiles):
+    """One device leg's links on the wearer: the profiles (:class:`LinkProfiles`: the tube,
+    each link's loads from :func:`wearer_link_loads`, ``N``, ``V``, ``M`` and the stress over
+    the frames ``(T, S)``), and
 
     Attributes:
         side: the device leg.
-        section: the tube of every link.
-        loads: each link's loads (:func:`wearer_link_loads`).
-        station_m: each link's stations.
-        N_N, V_N, M_Nm, stress_Pa: per link ``(T, S)``.
-        summary: the numbers of ``links.json``.
+        links: per link, its summary (strength, flexible check or slide overlap).
+        stride_period_s: the gait cycle the modes are set against [s];
+            ``stride_from_heel_strikes``: from two heel strikes (else the trial's span).
     """
 
     side: str
-    section: TubeSection
-    loads: dict[str, LinkLoads]
-    station_m: dict[str, NDArray[np.float64]]
-    N_N: dict[str, NDArray[np.float64]]
-    V_N: dict[str, NDArray[np.float64]]
-    M_Nm: dict[str, NDArray[np.float64]]
-    stress_Pa: dict[str, NDArray[np.float64]]
-    summary: dict[str, Any]
-
-    def worst_instant(self, link: str) -> int:
-        """The frame of the largest ``|σ|`` on the link."""
-        return int(np.argmax(np.max(np.abs(self.stress_Pa[link]), axis=1)))
-
-    def static_deflection(self, link: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Stations ``(_FINE,)`` and the quasi-static Euler–Bernoulli (pinned–pinned) deflection
-        along ``n`` at every frame, ``(T, _FINE)`` [m] (``l4`` and ``l5`` only)."""
-        if link not in _FLEXIBLE:
-            raise ExoPinError(f"the deflection is computed for {list(_FLEXIBLE)}, not {link}")
-        ld = self.loads[link]
-        s = np.linspace(0, ld.length_m, _FINE)
-        return s, pinned_deflection_m(s, ld.internal(s)[2], self.section.EI_Nm2)
-
-
-def _peak(values: NDArray[np.float64], t: NDArray[np.float64], s: NDArray[np.float64]) -> dict:
-    i, j = np.unravel_index(int(np.argmax(np.abs(values))), values.shape)
-    return {"value": float(values[i, j]), "time_s": float(t[i]), "station_m": float(s[j])}
-
-
-def _content_hz(values: NDArray[np.float64], dt: float, share: float = 0.99) -> float:
-    """The frequency below which ``share`` of the (mean-removed) signal's energy lies [Hz]."""
-    spec = np.abs(np.fft.rfft(values - values.mean())) ** 2
-    if spec.sum() == 0:
-        return 0.0
-    freqs = np.fft.rfftfreq(values.size, dt)
-    return float(freqs[int(np.searchsorted(np.cumsum(spec) / spec.sum(), share))])
-
-
-def _flexible_check(
-    study: WearerLinksStudy, link: str, n_modes: int, stride_s: float
-) -> dict[str, Any]:
-    """What of the flexible-body check applies on the wearer: the modes against the gait."""
-    ld, t = study.loads[link], study.loads[link].time_s
-    x, w = study.static_deflection(link)
-    i, j = np.unravel_index(int(np.argmax(np.abs(w))), w.shape)
-    out: dict[str, Any] = {
-        "quasi_static_deflection_max_m": float(w[i, j]),
-        "time_s": float(t[i]),
-        "station_m": float(x[j]),
-    }
-    if ld.mass_kg == 0:
-        return out | {"frequencies_hz": None, "note": "massless link: no modes"}
-    beam = ModalBeam.of_link(ld, study.section, n_modes)
-    f1 = float(beam.frequencies_hz[0])
-    qn = np.sum(ld.load0_N_m * ld.normal, axis=1) + np.sum(ld.load1_N_m2 * ld.normal, axis=1) * (
-        ld.length_m / 2
-    )
-    content = _content_hz(qn, float(np.mean(np.diff(t))))
-    ratio = content / f1
-    return out | {
-        "frequencies_hz": [float(f) for f in beam.frequencies_hz],
-        "frequencies_fe_hz": [float(f) for f in fe_frequencies_hz(beam)],
-        "gait_fundamental_hz": 1.0 / stride_s,
-        "first_mode_over_fundamental": f1 * stride_s,
-        "load_content_99pct_hz": content,
-        "first_mode_over_load_content": f1 / content if content > 0 else None,
-        "dynamic_amplification_bound": 1.0 / (1.0 - ratio**2) if ratio < 1 else None,
-    }
+    links: Mapping[str, WearerLinkSummary]
+    stride_period_s: float
+    stride_from_heel_strikes: bool
 
 
 def run_wearer_links(
@@ -246,70 +198,65 @@ def run_wearer_links(
     Raises:
         ExoPinError: fewer than 21 stations, or see :func:`wearer_link_loads`.
     """
-    if n_stations < 21:
-        raise ExoPinError(
-            f"the number of stations along a link must be at least 21, got {n_stations}"
-        )
-    loads = wearer_link_loads(wm, motion, moments, side)
-    st, nn, vv, mm, sig = {}, {}, {}, {}, {}
-    for k in LINK_NAMES:
-        st[k] = loads[k].stations(n_stations)
-        nn[k], vv[k], mm[k] = loads[k].internal(st[k])
-        sig[k] = extreme_fibre_stress_Pa(section, nn[k], mm[k])
-    partial = WearerLinksStudy(side, section, loads, st, nn, vv, mm, sig, {})
+    check_stations(n_stations)
+    p = link_profiles(wearer_link_loads(wm, motion, moments, side), section, n_stations)
     t = motion.time_s
     stride = float(t[-1] - t[0]) if stride_period_s is None else stride_period_s
-    links: dict[str, Any] = {}
-    for k in LINK_NAMES:
-        ld = loads[k]
-        peak_sigma = float(np.max(np.abs(sig[k])))
-        compression = float(max(0.0, -np.min(nn[k])))
-        p_cr = critical_load_N(section, ld.length_m)
-        end_force, end_moment = ld.end_mismatch()
-        links[k] = {
-            "first_end": ld.first_end,
-            "second_end": ld.second_end,
-            "length_m": ld.length_m,
-            "mass_kg": ld.mass_kg,
-            "peak_N_N": _peak(nn[k], t, st[k]),
-            "peak_V_N": _peak(vv[k], t, st[k]),
-            "peak_M_Nm": _peak(mm[k], t, st[k]),
-            "peak_stress_Pa": _peak(sig[k], t, st[k]),
-            "max_tension_N": float(max(0.0, np.max(nn[k]))),
-            "max_compression_N": compression,
-            "safety_factor_yield": section.yield_Pa / peak_sigma if peak_sigma > 0 else None,
-            "euler_critical_load_N": p_cr if compression > 0 else None,
-            "buckling_margin": p_cr / compression if compression > 0 else None,
-            "check_end_force_mismatch_N": end_force,
-            "check_end_moment_mismatch_Nm": end_moment,
-        }
-        if k in _FLEXIBLE:
-            links[k]["flexible"] = _flexible_check(partial, k, n_modes, stride)
-        else:
-            overlap = ld.point_station_m[:, 2] - ld.point_station_m[:, 1]
-            links[k]["min_slide_overlap_m"] = float(np.min(overlap))
-    summary = {
-        "side": side,
-        "n_samples": int(t.size),
-        "n_stations": n_stations,
-        "stride_period_s": stride,
-        "stride_period_source": "heel strikes" if stride_period_s is not None else "trial span",
-        "links": links,
-        "flexible_on_the_wearer": (
-            "applies: the modal frequencies (closed form and FE), the quasi-static "
-            "Euler-Bernoulli deflection, and the first mode against the gait's fundamental and "
-            "the frequency holding 99% of the link's transverse load (dynamic amplification "
-            "bound 1/(1-r^2)); not computed: the flexible links inside the wearer's closed "
-            "chain (the torque change), which needs a periodic cycle"
-        ),
-        "conventions": (
-            "device plane axes (the trunk's x forward, y up); station 0 at each link's "
-            "first_end; N > 0 tension; V along n = e turned +90 deg; M about the trunk's +z "
-            "(lateral), dM/ds = -V; stress_Pa: the extreme-fibre normal stress of largest "
-            "magnitude, signed; in-plane loads only"
-        ),
-    }
-    return WearerLinksStudy(side, section, loads, st, nn, vv, mm, sig, summary)
+    return WearerLinksStudy(
+        p.section, p.loads, p.station_m, p.N_N, p.V_N, p.M_Nm, p.stress_Pa, side=side,
+        links={k: wearer_link_summary(p, k, n_modes, stride) for k in LINK_NAMES},
+        stride_period_s=stride, stride_from_heel_strikes=stride_period_s is not None,
+    )  # fmt: skip
+
+
+def stride_period(trial: WearerTrial, side: str) -> float | None:
+    """Heel strike to heel strike of ``side``'s foot in the trial [s] (the shortest), if it
+    holds a full cycle."""
+    for ev in trial.id_result.events:
+        if ev.side == side and len(ev.heel_strikes) >= 2:
+            return float(np.min(np.diff(ev.heel_strikes)))
+    return None
+
+
+def summarise_wearer_links(
+    study: WearerLinksStudy,
+    run: WearerLinksRun,
+    spring: SpringLaw,
+    self_checks: Sequence[Check],
+) -> WearerLinksSummary:
+    """One leg's ``links.json``: the study, the run it was computed in, the spring and the
+    run's self-checks."""
+    return WearerLinksSummary(
+        side=study.side,
+        n_samples=int(study.loads["l4"].time_s.size),
+        n_stations=int(study.station_m["l4"].size),
+        stride_period_s=study.stride_period_s,
+        stride_from_heel_strikes=study.stride_from_heel_strikes,
+        links=study.links,
+        run=run,
+        section=study.section,
+        spring=spring,
+        self_checks=tuple(self_checks),
+    )
+
+
+def links_run(
+    setup: str,
+    trial: WearerTrial,
+    wm: WearerModel,
+    condition: Condition,
+    *,
+    mount_file: str,
+    device_file: str,
+    fit: CSFit | None,
+) -> WearerLinksRun:
+    """The run of the wearer mode of ``exo-pin links``: the setup (as given), the trial, the
+    model, the condition the links were computed in."""
+    return WearerLinksRun(
+        setup=setup, motion=trial.source, mount=mount_file, load_kg=wm.load_kg,
+        device_file=device_file, device_mass_kg=wm.device_mass_kg, cs_fit=fit,
+        condition=condition.name, loop_residual_m=condition.motion.residual_m,
+    )  # fmt: skip
 
 
 def wearer_csv_rows(study: WearerLinksStudy) -> tuple[NDArray[np.float64], list[str]]:
@@ -331,7 +278,7 @@ def plot_wearer_deflection(study: WearerLinksStudy, path: str | Path) -> Path:
     from ..figures import constrained_figure, save_png
 
     fig = constrained_figure((10, 3.8))
-    for ax, link in zip(fig.subplots(1, 2), _FLEXIBLE, strict=True):
+    for ax, link in zip(fig.subplots(1, 2), PINNED_LINKS, strict=True):
         k = study.worst_instant(link)
         x, w = study.static_deflection(link)
         ld = study.loads[link]
