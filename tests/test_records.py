@@ -286,3 +286,47 @@ def test_the_wearer_links_record_is_the_library_record(tmp_path, capsys, trial) 
         assert flexible is not None and flexible.first_mode_over_fundamental is not None
         assert flexible.first_mode_over_fundamental > 100
     assert summary.run.load_kg == 10.0 and summary.run.condition == "exo_load"
+
+
+def test_the_pipeline_wearer_record_is_the_library_record(tmp_path, capsys, trial) -> None:
+    from exo_pin.cli import build_parser, pipeline
+    from exo_pin.dynamics.spring import SpringLaw
+    from exo_pin.links.sections import load_section
+    from exo_pin.mechanism.params import DEFAULT_PARAMS_PATH, load_params
+    from exo_pin.wearer.device_file import load_device
+    from exo_pin.wearer.fit import fit_to_trial
+    from exo_pin.wearer.mount import load_mount
+    from exo_pin.wearer.pipeline_summary import PipelineWearerSummary, summarise_pipeline_wearer
+    from exo_pin.wearer.spring_choice import optimise_for_wearer
+    from exo_pin.wearer.spring_design import select_coordinates
+    from exo_pin.wearer.study import run_wearer_study
+
+    model = str(SHARED / "data" / "opensim" / "Gait10dof18musc" / "subject01.osim")
+    args = build_parser().parse_args(
+        ["pipeline", "--trc", "t.trc", "--grf", "g.mot", "--model", model, "--load-kg", "10"]
+    )
+    state = {"trial": trial}
+    checks = pipeline._stage_wearer(args, tmp_path, state)  # the command's wearer stage
+    capsys.readouterr()
+    params, mount = load_params(), load_mount()
+    parts, section = load_device(None, params), load_section(DEFAULT_PARAMS_PATH)
+    fit = fit_to_trial(
+        trial.human, mount, params, trial.time_s, trial.q, trial.v, trial.a,
+        parts=parts, section=section, source=trial.source,
+    )  # fmt: skip
+    spring = SpringLaw.from_user(params.k_N_per_mm, params.F0_N, compression_only=False)
+    common = {"load_kg": 10.0, "stroke_check": True, "parts": parts, "section": section}
+    study = run_wearer_study(trial, mount, fit.params, spring=spring, **common)
+    cols = select_coordinates(tuple(c.name for c in trial.human.coordinates), None)
+    best = optimise_for_wearer(
+        trial, mount, fit.params, columns=cols, compression_only=False, **common
+    )
+    best_spring = SpringLaw(best.k_N_per_m, best.F0_N, compression_only=False)
+    best_study = run_wearer_study(trial, mount, fit.params, spring=best_spring, **common)
+    summary = summarise_pipeline_wearer(study, best_study, trial, fit)
+    assert isinstance(summary, PipelineWearerSummary)
+    _same(summary.record(), tmp_path / "summary.json")
+    assert [c.to_dict() for c in checks] == [c.to_dict() for c in summary.self_checks]
+    # typed: the best spring is optimise --wearer's optimum; the device's mass is its parts'
+    assert (summary.best_spring.k_N_per_m, summary.best_spring.F0_N) == (best.k_N_per_m, best.F0_N)
+    assert summary.device_mass_kg == pytest.approx(sum(r.mass_kg for r in summary.mass_budget))

@@ -151,12 +151,11 @@ def _stage_wearer(args: argparse.Namespace, out: Path, state: dict[str, Any]) ->
     import json
 
     from ..dynamics.spring import SpringLaw
-    from ..selfcheck import checks_record
-    from ..wearer.report import summary, write_outputs
+    from ..wearer.pipeline_summary import summarise_pipeline_wearer
+    from ..wearer.report import write_outputs
     from ..wearer.spring_choice import optimise_for_wearer
     from ..wearer.spring_design import select_coordinates
     from ..wearer.study import run_wearer_study
-    from ..wearer.study_checks import study_checks, wearer_checks
     from ._outputs import enforce_checks, output_folder
     from ._wearer_args import device_options, fit_device
 
@@ -179,19 +178,12 @@ def _stage_wearer(args: argparse.Namespace, out: Path, state: dict[str, Any]) ->
     spring = SpringLaw(best.k_N_per_m, best.F0_N, compression_only=opts.spring.compression_only)
     best_study = run_wearer_study(tr, opts.mount, params, spring=spring, **common)
     state["study"], state["best"] = study, best_study
-    summ = summary(study, tr.id_result.events, hm.total_mass)
-    self_checks = wearer_checks(study_checks(study), len(study.time_s) * len(study.conditions))
-    enforce_checks(self_checks, args)
-    record = {"tool": "exo-pin pipeline (wearer)", **summ.record(),
-              "best_spring": {"k_N_per_mm": spring.k_N_per_mm, "F0_N": spring.F0_N},
-              "device_mass_kg": study.conditions["exo_nospring"].model.device_mass_kg,
-              "mass_budget": [r.record() for r in study.conditions["exo_nospring"].model.budget],
-              "cs_fit": None if fit is None else fit.record(),
-              "self_checks": checks_record(self_checks)}  # fmt: skip
+    summ = summarise_pipeline_wearer(study, best_study, tr, fit)
+    enforce_checks(summ.self_checks, args)
     with output_folder(args, out) as folder:
-        write_outputs(study, tr.id_result.events, record, folder)
+        write_outputs(study, tr.id_result.events, summ.record(), folder)
         folder.write_text("best_spring.json", json.dumps(best.record(), indent=2) + "\n")
-    return self_checks
+    return list(summ.self_checks)
 
 
 def _table(state: dict[str, Any]) -> str:
