@@ -49,12 +49,13 @@ def _plain(value: Any, where: str = "record") -> None:
 
 def _same(library: dict[str, Any], written: Path) -> None:
     _plain(library)
-    assert json.loads(json.dumps(library)) == library  # the record round-trips JSON
+    text = json.dumps(library)
+    assert json.dumps(json.loads(text)) == text  # the record round-trips JSON (NaN included)
     got = json.loads(written.read_text())
     lib = _as_json(library)
     assert list(lib) == list(got)  # the same keys, in the same order
     for key in lib:
-        assert lib[key] == got[key], key
+        assert json.dumps(lib[key]) == json.dumps(got[key]), key  # NaN-safe equality
 
 
 @pytest.fixture(scope="module")
@@ -330,3 +331,63 @@ def test_the_pipeline_wearer_record_is_the_library_record(tmp_path, capsys, tria
     # typed: the best spring is optimise --wearer's optimum; the device's mass is its parts'
     assert (summary.best_spring.k_N_per_m, summary.best_spring.F0_N) == (best.k_N_per_m, best.F0_N)
     assert summary.device_mass_kg == pytest.approx(sum(r.mass_kg for r in summary.mass_budget))
+
+
+def _best_is_best(best) -> None:  # type: ignore[no-untyped-def]
+    """The best by the mean has the least mean, the best by the worst case the least worst."""
+    by_mean, by_worst = best.best_by_mean, best.best_by_worst
+    assert by_mean is not None and by_worst is not None
+    assert by_mean.objective_mean_Nm <= by_worst.objective_mean_Nm
+    assert by_worst.objective_worst_Nm <= by_mean.objective_worst_Nm
+    assert by_mean.objective_mean_Nm <= by_mean.objective_worst_Nm
+
+
+def test_the_sweep_record_is_the_library_record(tmp_path, capsys) -> None:
+    from exo_pin.gait.trial import default_gait_path
+    from exo_pin.mechanism.params import load_params
+    from exo_pin.sweep.best import BestDesigns
+    from exo_pin.sweep.gaits import load_sweep_gaits
+    from exo_pin.sweep.options import SweepOptions
+    from exo_pin.sweep.run import run_sweep
+    from exo_pin.sweep.space import grid_space
+
+    gait, grid = str(default_gait_path()), "a5_mm=40:90:3"
+    argv = ["sweep", "--grid", grid, "--gaits", gait, "--samples", "40", "--serial"]
+    assert main([*argv, "--no-progress", "--out", str(tmp_path / "cli")]) == 0
+    capsys.readouterr()
+    res = run_sweep(
+        grid_space(grid), load_params(), load_sweep_gaits([gait], 40), tmp_path / "lib",
+        SweepOptions(serial=True, progress=False),
+    )  # fmt: skip
+    assert isinstance(res.best, BestDesigns) and res.best.wearer is None
+    _same(res.best.record(), tmp_path / "cli" / "best.json")
+    _best_is_best(res.best)
+    assert res.best.n_designs == 3 and res.best.baseline is not None
+
+
+def test_the_wearer_sweep_record_is_the_library_record(tmp_path, capsys, trial) -> None:
+    from exo_pin.links.sections import load_section
+    from exo_pin.mechanism.params import DEFAULT_PARAMS_PATH, load_params
+    from exo_pin.sweep.options import SweepOptions
+    from exo_pin.sweep.space import grid_space
+    from exo_pin.sweep.wearer_eval import WearerSetting, run_wearer_sweep, sweep_trial
+    from exo_pin.wearer.device_file import load_device
+    from exo_pin.wearer.mount import load_mount
+
+    grid = "a5_mm=35:60:3"
+    argv = ["sweep", "--wearer", str(SETUP), "--grid", grid, "--load-kg", "0,20", "--serial"]
+    assert main([*argv, "--no-progress", "--out", str(tmp_path / "cli")]) == 0
+    capsys.readouterr()
+    params = load_params()
+    setting = WearerSetting(
+        params, load_mount(), (0.0, 20.0), parts=load_device(None, params),
+        section=load_section(DEFAULT_PARAMS_PATH), objective="rms",
+    )  # fmt: skip
+    res = run_wearer_sweep(
+        grid_space(grid), setting, [sweep_trial(trial)], tmp_path / "lib",
+        SweepOptions(serial=True, progress=False),
+    )  # fmt: skip
+    _same(res.best.record(), tmp_path / "cli" / "best.json")
+    assert res.best.wearer is not None and res.best.wearer.loads_kg == (0.0, 20.0)
+    assert res.best.muscles is None
+    _best_is_best(res.best)

@@ -5,6 +5,7 @@ of the rate, the columns of wearer.sto, and a model without muscles skipped with
 
 from __future__ import annotations
 
+import json
 import re
 import xml.etree.ElementTree as ET
 
@@ -127,15 +128,19 @@ def test_the_metabolic_energy_over_the_window_is_the_integral_of_the_rate(judged
 
 def test_the_table_and_record_give_changes_against_a_and_b(judged) -> None:
     _, _, level = judged
-    rec = level.record
-    row = rec["conditions"]["exo_load"]["metabolic"]
+    rec = level.summary
+    row = rec.conditions["exo_load"].metabolic
     for m in ("Umberger2010", "Bhargava2004", "proxy"):
-        a = rec["conditions"]["noexo_load"]["metabolic"][m]["W_per_kg"]
-        b = rec["conditions"]["exo_nospring_load"]["metabolic"][m]["W_per_kg"]
-        r = row[m]["W_per_kg"]
-        assert row[m]["change_vs_a"]["pct"] == pytest.approx(100 * (r - a) / a, rel=1e-12)
-        assert row[m]["change_vs_b"]["pct"] == pytest.approx(100 * (r - b) / b, rel=1e-12)
+        a = rec.conditions["noexo_load"].metabolic[m].W_per_kg
+        b = rec.conditions["exo_nospring_load"].metabolic[m].W_per_kg
+        r = row[m].W_per_kg
+        vs_a, vs_b = row[m].change_vs_a, row[m].change_vs_b
+        assert vs_a is not None and vs_b is not None
+        assert vs_a.pct == pytest.approx(100 * (r - a) / a, rel=1e-12)
+        assert vs_b.pct == pytest.approx(100 * (r - b) / b, rel=1e-12)
         assert 1.0 < r < 20.0  # walking: a few W/kg
+    assert rec.conditions["noexo"].metabolic["proxy"].change_vs_a is None  # it is the base
+    assert json.loads(json.dumps(rec.record())) == rec.record()
     text = muscle_table(rec)
     assert "exo_load" in text and "Umberger2" in text and "Δa %" in text
     labels, data = level.columns

@@ -18,6 +18,7 @@ from ._sweep_best import print_best, print_muscles
 from ._wearer_args import add_device_args
 
 if TYPE_CHECKING:
+    from ..sweep.best import BestDesigns
     from ..sweep.options import SweepOptions
 
 
@@ -124,7 +125,7 @@ def run_and_report(
     args: argparse.Namespace,
     compute: Callable[[Any], Any],
     describe: Callable[[Any], list[str]],
-    show_best: Callable[[dict], int] | None = None,
+    show_best: Callable[[BestDesigns], int] | None = None,
 ) -> int:
     """Run ``compute(folder)`` (a sweep into the output folder) and print ``describe(result)``,
     the best designs (``show_best(best)``, its exit status; default :func:`print_best`) and the
@@ -368,7 +369,7 @@ def run_wearer(args: argparse.Namespace, space: Any, options: SweepOptions) -> i
             f"{res.n_chunks} chunks of {res.chunk_size} designs, {res.computed_chunks} computed "
             f"now in {res.compute_s:.1f} s ({res.designs_per_s:.2f} designs/s, {res.n_gaits} "
             "cases each)",
-            f"objective: rms of {', '.join(res.best['coordinates'])} [N·m] per trial × load"
+            f"objective: rms of {', '.join(res.best.wearer.coordinates)} [N·m] per trial × load"
             if not by_muscles
             else f"objective: {args.objective}, each design's spring chosen by the wearer's "
             "muscles (rms of the moments beside it)",

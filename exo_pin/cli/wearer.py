@@ -180,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
         if muscles is not None:
             from ..wearer.muscle_report import muscle_table
 
-            print(muscle_table(muscles.record))
+            print(muscle_table(muscles.summary))
         print("assumptions:")
         for a in summ.assumptions:
             print(f"  - {a}")

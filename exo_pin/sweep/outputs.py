@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from .best import GAIT_OBJECTIVE, BestDesigns, SweepBaseline, SweepDesign
 from .evaluate import ROW_COLUMNS
 
 __all__ = [
@@ -119,43 +120,37 @@ def design_table(table: Any, names: Sequence[str]) -> dict[str, np.ndarray]:
     return out
 
 
-def _design_record(d: dict[str, np.ndarray], i: int, names: Sequence[str]) -> dict[str, Any]:
-    return {
-        "design": int(d["design"][i]),
-        "parameters": {n: float(d[n][i]) for n in names},
-        "k_N_per_mm": float(d["k_N_per_mm"][i]),
-        "F0_N": float(d["F0_N"][i]),
-        "objective_mean_Nm": float(d["objective_mean_Nm"][i]),
-        "objective_worst_Nm": float(d["objective_worst_Nm"][i]),
-        "spring_peak_force_N": float(d["spring_peak_force_max_N"][i]),
-        "stroke_use_max": float(d["stroke_use_max"][i]),
-    }
+def _design(d: dict[str, np.ndarray], i: int, names: Sequence[str]) -> SweepDesign:
+    return SweepDesign(
+        design=int(d["design"][i]),
+        parameters={n: float(d[n][i]) for n in names},
+        k_N_per_mm=float(d["k_N_per_mm"][i]),
+        F0_N=float(d["F0_N"][i]),
+        objective_mean_Nm=float(d["objective_mean_Nm"][i]),
+        objective_worst_Nm=float(d["objective_worst_Nm"][i]),
+        spring_peak_force_N=float(d["spring_peak_force_max_N"][i]),
+        stroke_use_max=float(d["stroke_use_max"][i]),
+    )
 
 
-def best_designs(
-    table: Any, names: Sequence[str], baseline: dict[str, Any] | None
-) -> dict[str, Any]:
+def best_designs(table: Any, names: Sequence[str], baseline: SweepBaseline | None) -> BestDesigns:
     """The best feasible design by the mean and by the worst case over the gaits
-    (``best.json``'s document)."""
+    (``best.json``: :meth:`~exo_pin.sweep.best.BestDesigns.record`)."""
     d = design_table(table, names)
     feasible = d["feasible"].astype(bool)
-    doc: dict[str, Any] = {
-        "objective": "rms: sqrt(mean over samples of the sum over joints of tau_i^2) [N·m]",
-        "n_designs": int(d["design"].size),
-        "n_feasible": int(np.sum(feasible)),
-        "best_by_mean": None,
-        "best_by_worst": None,
-        "baseline": baseline,
-    }
+    by_mean = by_worst = None
     if np.any(feasible):
         idx = np.flatnonzero(feasible)
-        doc["best_by_mean"] = _design_record(
-            d, int(idx[np.argmin(d["objective_mean_Nm"][idx])]), names
-        )
-        doc["best_by_worst"] = _design_record(
-            d, int(idx[np.argmin(d["objective_worst_Nm"][idx])]), names
-        )
-    return doc
+        by_mean = _design(d, int(idx[np.argmin(d["objective_mean_Nm"][idx])]), names)
+        by_worst = _design(d, int(idx[np.argmin(d["objective_worst_Nm"][idx])]), names)
+    return BestDesigns(
+        objective=GAIT_OBJECTIVE,
+        n_designs=int(d["design"].size),
+        n_feasible=int(np.sum(feasible)),
+        best_by_mean=by_mean,
+        best_by_worst=by_worst,
+        baseline=baseline,
+    )
 
 
 def plot_pareto(table: Any, names: Sequence[str], path: Path) -> None:

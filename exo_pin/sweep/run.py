@@ -28,6 +28,7 @@ import numpy as np
 from ..errors import ExoPinError, OutputConflictError
 from ..mechanism.params import LegParams
 from ..output_folder import OutputFolder
+from .best import BestDesigns, SweepBaseline
 from .evaluate import evaluate_chunk, evaluate_design
 from .gaits import SweepGait
 from .options import SweepOptions
@@ -61,7 +62,7 @@ class SweepResult:
         computed_chunks: chunks computed by this run (the others were on disk).
         compute_s: wall time of the computing phase [s] (on Dask: from scattering the gaits to
             the last chunk written, without the cluster's start).
-        best: the content of ``best.json``.
+        best: the best designs (``best.json`` is its ``record()``).
     """
 
     out: Path
@@ -71,7 +72,7 @@ class SweepResult:
     chunk_size: int
     computed_chunks: int
     compute_s: float
-    best: dict[str, Any]
+    best: BestDesigns
 
     @property
     def designs_per_s(self) -> float:
@@ -193,17 +194,17 @@ def run_sweep(
     table = summary_columns(final, space.names)
     baseline_values = {n: float(getattr(base, n)) for n in space.names}
     rows = evaluate_design(-1, baseline_values, base, gaits)
-    baseline = {
-        "parameters": baseline_values,
-        "feasible": bool(rows[0]["feasible"]),
-        "reason": rows[0]["reason"],
-        "k_N_per_mm": rows[0]["k_N_per_mm"],
-        "F0_N": rows[0]["F0_N"],
-        "objective_mean_Nm": rows[0]["objective_mean_Nm"],
-        "objective_worst_Nm": rows[0]["objective_worst_Nm"],
-    }
+    baseline = SweepBaseline(
+        parameters=baseline_values,
+        feasible=bool(rows[0]["feasible"]),
+        reason=rows[0]["reason"],
+        k_N_per_mm=float(rows[0]["k_N_per_mm"]),
+        F0_N=float(rows[0]["F0_N"]),
+        objective_mean_Nm=float(rows[0]["objective_mean_Nm"]),
+        objective_worst_Nm=float(rows[0]["objective_worst_Nm"]),
+    )
     best = best_designs(table, space.names, baseline)
-    folder.write_text("best.json", json.dumps(best, indent=2) + "\n")
+    folder.write_text("best.json", json.dumps(best.record(), indent=2) + "\n")
     folder.write_with("pareto.png", lambda tmp: plot_pareto(table, space.names, tmp))
     return chunks.result(out, len(space), len(gaits), best)
 
@@ -217,7 +218,7 @@ class ChunkRun:
     computed: int
     compute_s: float
 
-    def result(self, out: Path, n_designs: int, n_gaits: int, best: dict[str, Any]) -> SweepResult:
+    def result(self, out: Path, n_designs: int, n_gaits: int, best: BestDesigns) -> SweepResult:
         return SweepResult(
             out, n_designs, n_gaits, len(self.paths), self.size, self.computed, self.compute_s, best
         )

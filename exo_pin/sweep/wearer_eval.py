@@ -27,8 +27,9 @@ import numpy as np
 from ..errors import ExoPinError, WearerError
 from ..numbers import fixed
 from ..output_folder import OutputFolder
-from ..selfcheck import at_most, checks_record
+from ..selfcheck import at_most
 from ..wearer.spring_design import exact_optimum
+from .best import MuscleRanking, SweepBaseline, WearerCases
 from .evaluate import with_robust_summary
 from .options import SweepOptions
 from .outputs import (
@@ -260,37 +261,41 @@ def run_wearer_sweep(
     table = summary_columns(final, space.names, columns)
     values = {n: float(getattr(setting.params, n)) for n in space.names}
     rows = evaluate_wearer_design(-1, values, setting, trials)
-    keys = _BASELINE + (MUSCLE_COLUMNS[1::3] if setting.objective in MUSCLE_OBJECTIVES else ())
-    baseline = {"parameters": values, **{k: rows[0][k] for k in keys}}
-    best = best_designs(table, space.names, baseline)
-    best.update(
-        objective=OBJECTIVE, model="wearer", coordinates=list(coords),
-        loads_kg=list(setting.loads_kg), trials=[tr.name for tr in trials],
-        compression_only=setting.compression_only,
+    r = rows[0]
+    by_muscles = setting.objective in MUSCLE_OBJECTIVES
+    baseline = SweepBaseline(
+        parameters=values, feasible=r["feasible"], reason=r["reason"],
+        k_N_per_mm=float(r["k_N_per_mm"]), F0_N=float(r["F0_N"]),
+        objective_mean_Nm=float(r["objective_mean_Nm"]),
+        objective_worst_Nm=float(r["objective_worst_Nm"]),
+        measures={k: float(r[k]) for k in MUSCLE_COLUMNS[1::3]} if by_muscles else {},
     )  # fmt: skip
-    if setting.objective in MUSCLE_OBJECTIVES:
-        best["muscles"] = _muscles_entry(final, space, setting, trials)
-    folder.write_text("best.json", json.dumps(best, indent=2) + "\n")
+    best = replace(
+        best_designs(table, space.names, baseline),
+        objective=OBJECTIVE,
+        wearer=WearerCases(
+            coordinates=tuple(coords), loads_kg=tuple(setting.loads_kg),
+            trials=tuple(tr.name for tr in trials), compression_only=setting.compression_only,
+        ),
+        muscles=_muscles_entry(final, space, setting, trials) if by_muscles else None,
+    )  # fmt: skip
+    folder.write_text("best.json", json.dumps(best.record(), indent=2) + "\n")
     folder.write_with("pareto.png", lambda tmp: plot_pareto(table, space.names, tmp))
     return chunks.result(out, len(space), len(trials) * len(setting.loads_kg), best)
 
 
-_BASELINE = ("feasible", "reason", "k_N_per_mm", "F0_N", "objective_mean_Nm",
-             "objective_worst_Nm")  # fmt: skip
-
-
 def _muscles_entry(
     path: Path, space: DesignSpace, setting: WearerSetting, trials: Sequence[WearerSweepTrial]
-) -> dict[str, Any]:
+) -> MuscleRanking:
     """The ranking by the muscle measure and the best design's self-checks (it is evaluated
     again here, and its rows compared with the sweep's)."""
     import pyarrow.parquet as pq
 
     entry = muscle_ranking(path, space.names, setting.objective)
-    best = entry["best_by_mean"]
+    best = entry.best_by_mean
     checks = []
     if best is not None:
-        i = best["design"]
+        i = best.design
         measure = MEASURES[setting.objective].column
         cols = pq.read_table(path, columns=["design", "k_N_per_mm", "F0_N", measure])
         t = cols.to_pydict()
@@ -306,5 +311,4 @@ def _muscles_entry(
             ]  # fmt: skip
         else:
             checks = muscle_checks(setting.objective, swept, fresh, choice, cases.muscles)
-    entry["self_checks"] = checks_record(checks)
-    return entry
+    return replace(entry, self_checks=tuple(checks))

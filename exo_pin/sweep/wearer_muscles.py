@@ -28,6 +28,7 @@ from ..wearer.spring_muscles import (
     design_polygon,
     pooled_activation_optimum,
 )
+from .best import MuscleRanking, RankedDesign
 
 __all__ = [
     "MEASURES",
@@ -128,38 +129,43 @@ def with_muscle_summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def muscle_ranking(
     path: Path, names: Sequence[str], objective: str, top: int = 10
-) -> dict[str, Any]:
-    """``best.json``'s ``muscles`` entry: the feasible designs with the lowest mean (and worst)
-    of the measure, and the first ``top`` of them in order."""
+) -> MuscleRanking:
+    """``best.json``'s ``muscles`` entry (without its self-checks): the feasible designs with
+    the lowest mean (and worst) of the measure, and the first ``top`` of them in order."""
     import pyarrow.parquet as pq
 
     m = MEASURES[objective]
     other = [x for x in MEASURES.values() if x is not m]
+    measures = [m.mean, m.worst, *(x.mean for x in other)]
     keep = [*names, "design", "gait_index", "feasible", "k_N_per_mm", "F0_N",
-            "objective_mean_Nm", m.mean, m.worst, *(x.mean for x in other)]  # fmt: skip
+            "objective_mean_Nm", *measures]  # fmt: skip
     cols = pq.read_table(path, columns=keep).to_pydict()
     first = np.asarray(cols["gait_index"]) == 0
     d = {c: np.asarray(cols[c])[first] for c in keep}
     ok = np.flatnonzero(d["feasible"].astype(bool) & np.isfinite(d[m.mean].astype(float)))
 
-    def record(i: int) -> dict[str, Any]:
-        out = {"design": int(d["design"][i]), "parameters": {n: float(d[n][i]) for n in names}}
-        for c in keep[len(names) + 3 :]:
-            out[c] = float(d[c][i])
-        return out
+    def ranked(i: int) -> RankedDesign:
+        return RankedDesign(
+            design=int(d["design"][i]),
+            parameters={n: float(d[n][i]) for n in names},
+            k_N_per_mm=float(d["k_N_per_mm"][i]),
+            F0_N=float(d["F0_N"][i]),
+            objective_mean_Nm=float(d["objective_mean_Nm"][i]),
+            measures={c: float(d[c][i]) for c in measures},
+        )
 
     order = ok[np.argsort(d[m.mean][ok], kind="stable")]
-    return {
-        "objective": objective,
-        "measure": m.column,
-        "definition": m.definition,
-        "unit": m.unit,
-        "ranked_by": f"{m.mean}: the mean over the trial × load cases",
-        "n_feasible": int(ok.size),
-        "best_by_mean": record(int(order[0])) if ok.size else None,
-        "best_by_worst": (record(int(ok[np.argmin(d[m.worst][ok])])) if ok.size else None),
-        "ranking": [record(int(i)) for i in order[:top]],
-    }
+    return MuscleRanking(
+        objective=objective,
+        measure=m.column,
+        definition=m.definition,
+        unit=m.unit,
+        ranked_by=f"{m.mean}: the mean over the trial × load cases",
+        n_feasible=int(ok.size),
+        best_by_mean=ranked(int(order[0])) if ok.size else None,
+        best_by_worst=ranked(int(ok[np.argmin(d[m.worst][ok])])) if ok.size else None,
+        ranking=tuple(ranked(int(i)) for i in order[:top]),
+    )
 
 
 def muscle_checks(

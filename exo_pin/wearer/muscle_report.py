@@ -34,6 +34,7 @@ from .muscle_judge import (
     muscle_states,
     wearer_muscles,
 )
+from .muscle_summary import ConditionLevel, MetabolicRate, MuscleSummary, RateChange
 
 if TYPE_CHECKING:
     from ..human.osim import HumanModel
@@ -44,7 +45,7 @@ __all__ = [
     "MuscleLevel",
     "muscle_checks",
     "muscle_level",
-    "muscle_record",
+    "muscle_summary",
     "muscle_table",
     "read_wearer_muscles",
     "sto_columns",
@@ -67,75 +68,76 @@ def _reserve_peak(cm: ConditionMuscles) -> float:
     return float(np.abs(so.actuator_moments[:, spanned]).max(initial=0.0))
 
 
-def muscle_record(judged: dict[str, ConditionMuscles], wm: WearerMuscles) -> dict[str, Any]:
-    """Per condition the objective, the reserves and the mean rates with their changes."""
+def muscle_summary(
+    judged: dict[str, ConditionMuscles], wm: WearerMuscles, seconds: float = 0.0
+) -> MuscleSummary:
+    """Per condition the objective, the reserves and the mean rates with their changes
+    (``seconds``: the wall time the level took, as recorded)."""
     rates = {c: {m: cm.mean_rate_W_per_kg(m) for m in MODELS} for c, cm in judged.items()}
-    conds: dict[str, Any] = {}
+    conds: dict[str, ConditionLevel] = {}
     for c, cm in judged.items():
-        row: dict[str, Any] = {
-            "activation_objective": activation_objective(cm.so),
-            "activation_objective_per_frame": activation_objective(cm.so) / cm.so.times.size,
-            "reserve_peak_on_muscle_coordinates": _reserve_peak(cm),
-            "metabolic": {},
-        }
+        metabolic: dict[str, MetabolicRate] = {}
         for m in MODELS:
             r = rates[c][m]
-            entry: dict[str, Any] = {"W_per_kg": r, "W": r * cm.body_mass}
+            changes: dict[str, RateChange] = {}
             for tag, base in zip(("vs_a", "vs_b"), _bases(c), strict=True):
                 if base in rates and base != c:
                     old = rates[base][m]
-                    entry[f"change_{tag}"] = {
-                        "W_per_kg": r - old,
-                        "pct": None if old == 0 else 100.0 * (r - old) / old,
-                    }
-            row["metabolic"][m] = entry
-        conds[c] = row
+                    pct = None if old == 0 else 100.0 * (r - old) / old
+                    changes[f"change_{tag}"] = RateChange(r - old, pct)
+            metabolic[m] = MetabolicRate(r, r * cm.body_mass, **changes)
+        conds[c] = ConditionLevel(
+            activation_objective=activation_objective(cm.so),
+            activation_objective_per_frame=activation_objective(cm.so) / cm.so.times.size,
+            reserve_peak_on_muscle_coordinates=_reserve_peak(cm),
+            metabolic=metabolic,
+        )
     first = next(iter(judged.values()))
-    return {
-        "model": str(wm.model_file),
-        "muscles": list(first.so.muscles),
-        "actuators": list(first.so.actuators),
-        "actuator_source": wm.actuator_source,
-        "metabolic_probes": "the model's" if wm.metabolics.from_model else "OpenSim's defaults",
-        "window_s": list(first.window),
-        "body_mass_kg": first.body_mass,
-        "proxy_coordinates": list(first.proxy.coordinates),
-        "assumptions": list(wm.assumptions),
-        "conditions": conds,
-    }
+    return MuscleSummary(
+        model=str(wm.model_file),
+        muscles=tuple(first.so.muscles),
+        actuators=tuple(first.so.actuators),
+        actuator_source=wm.actuator_source,
+        metabolic_probes="the model's" if wm.metabolics.from_model else "OpenSim's defaults",
+        window_s=(first.window[0], first.window[1]),
+        body_mass_kg=first.body_mass,
+        proxy_coordinates=tuple(first.proxy.coordinates),
+        assumptions=tuple(wm.assumptions),
+        conditions=conds,
+        seconds=seconds,
+    )
 
 
-def muscle_table(record: dict[str, Any]) -> str:
+def muscle_table(summary: MuscleSummary) -> str:
     """The printed table (see the module docstring)."""
-    w0, w1 = record["window_s"]
+    w0, w1 = summary.window_s
     lines = [
-        f"The device judged by the muscles ({len(record['muscles'])} muscles, actuators: "
-        f"{record['actuator_source']}); mean metabolic rate over {w0:.3f}–{w1:.3f} s in W/kg of "
-        f"the wearer's {record['body_mass_kg']:.2f} kg, change against (a) no device and (b) the "
+        f"The device judged by the muscles ({len(summary.muscles)} muscles, actuators: "
+        f"{summary.actuator_source}); mean metabolic rate over {w0:.3f}–{w1:.3f} s in W/kg of "
+        f"the wearer's {summary.body_mass_kg:.2f} kg, change against (a) no device and (b) the "
         "device without spring in %.",
         f"{'condition':<19}{'Σa²/frame':>10}{'reserve':>9}"
         + "".join(f"{m[:9]:>11}{'Δa %':>7}{'Δb %':>7}" for m in MODELS),
     ]
 
-    def pct(e: dict[str, Any], k: str) -> str:
-        v = e.get(k)
-        return "—" if v is None or v["pct"] is None else f"{v['pct']:+.1f}"
+    def pct(v: RateChange | None) -> str:
+        return "—" if v is None or v.pct is None else f"{v.pct:+.1f}"
 
-    for c, row in record["conditions"].items():
+    for c, row in summary.conditions.items():
         cells = "".join(
-            f"{row['metabolic'][m]['W_per_kg']:>11.3f}"
-            f"{pct(row['metabolic'][m], 'change_vs_a'):>7}"
-            f"{pct(row['metabolic'][m], 'change_vs_b'):>7}"
+            f"{row.metabolic[m].W_per_kg:>11.3f}"
+            f"{pct(row.metabolic[m].change_vs_a):>7}"
+            f"{pct(row.metabolic[m].change_vs_b):>7}"
             for m in MODELS
         )
         lines.append(
-            f"{c:<19}{row['activation_objective_per_frame']:>10.4f}"
-            f"{row['reserve_peak_on_muscle_coordinates']:>9.3f}{cells}"
+            f"{c:<19}{row.activation_objective_per_frame:>10.4f}"
+            f"{row.reserve_peak_on_muscle_coordinates:>9.3f}{cells}"
         )
     lines.append(
         "Σa²/frame: the activation objective per frame (muscles and the reserves on coordinates "
         "muscles span); reserve: their peak |moment| [N·m]; proxy: joint work / (25 %, −120 %) "
-        f"over {', '.join(record['proxy_coordinates'])}"
+        f"over {', '.join(summary.proxy_coordinates)}"
     )
     return "\n".join(lines)
 
@@ -221,9 +223,11 @@ def muscle_checks(judged: dict[str, ConditionMuscles], wm: WearerMuscles) -> lis
 
 @dataclass(frozen=True)
 class MuscleLevel:
-    """What ``exo-pin wearer`` adds for the muscles: the record, its checks, its columns."""
+    """What ``exo-pin wearer`` adds for the muscles: the summary (``summary.json``'s
+    ``muscles`` is its ``record()``), its checks, its ``wearer.sto`` columns, the judged
+    conditions."""
 
-    record: dict[str, Any]
+    summary: MuscleSummary
     checks: list[Check]
     columns: tuple[list[str], NDArray[np.float64]]
     judged: dict[str, ConditionMuscles]
@@ -247,9 +251,8 @@ def muscle_level(
     )
     w = cycle_window(study, events)
     judged = judge_study(study, wm, (w[0], w[1]))
-    record = muscle_record(judged, wm)
-    record["seconds"] = time.perf_counter() - t0
-    return MuscleLevel(record, muscle_checks(judged, wm), sto_columns(judged), judged)
+    summary = muscle_summary(judged, wm, seconds=time.perf_counter() - t0)
+    return MuscleLevel(summary, muscle_checks(judged, wm), sto_columns(judged), judged)
 
 
 def read_wearer_muscles(

@@ -178,7 +178,7 @@ class WearerSummary:
             "sides": {s: leg.record() for s, leg in self.legs.items()},
             "assumptions": list(self.assumptions),
             "cuffs": cuff_record(self.cuffs, self.cuff_checks),
-            "muscles": None if self.muscles is None else self.muscles.record,
+            "muscles": None if self.muscles is None else self.muscles.summary.record(),
             "checks": self.checks.record(),
             "self_checks": checks_record(self.self_checks),
             "events": [e.as_dict() for e in self.events],
