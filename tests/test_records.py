@@ -1,12 +1,13 @@
 """The typed records: what a command writes is its library summary's ``record()``, key for key.
 
-For ``exo-pin id``, ``exo-pin wearer``, ``exo-pin optimise`` (on a gait) and ``exo-pin optimise
---wearer``, ``exo-pin links`` (on a gait and ``--wearer``), ``exo-pin sweep`` (on gaits and
-``--wearer``) and ``exo-pin pipeline``'s wearer stage, the same run through the library gives the
-same ``summary.json`` / ``optimise.json`` / ``links.json`` / ``best.json`` (the CLI only parses,
-calls the library and prints). Every value is compared exactly: the same inputs, through the
-same functions, give the same numbers. Every record is plain JSON: it reads back equal to itself
-(no tuples, no NumPy scalars, string keys).
+For ``exo-pin id``, ``exo-pin wearer`` (its cuffs and muscle level included), ``exo-pin
+optimise`` (on a gait and ``--wearer``), ``exo-pin links`` (on a gait and ``--wearer``),
+``exo-pin sweep`` (on gaits and ``--wearer``) and ``exo-pin pipeline``'s wearer stage, the same
+run through the library gives the same ``summary.json`` / ``optimise.json`` / ``links.json`` /
+``best.json`` (the CLI only parses, calls the library and prints). Every value is compared
+exactly: the same inputs, through the same functions, give the same numbers (the muscle level's
+wall time aside). Every record is plain JSON: it reads back equal to itself (no tuples, no NumPy
+scalars, string keys).
 """
 
 from __future__ import annotations
@@ -391,3 +392,44 @@ def test_the_wearer_sweep_record_is_the_library_record(tmp_path, capsys, trial) 
     assert res.best.wearer is not None and res.best.wearer.loads_kg == (0.0, 20.0)
     assert res.best.muscles is None
     _best_is_best(res.best)
+
+
+def test_the_wearer_summary_with_muscles_is_the_library_record(tmp_path, capsys, trial) -> None:
+    from exo_pin.dynamics.spring import SpringLaw
+    from exo_pin.human.id_setup import read_setup
+    from exo_pin.links.sections import load_section
+    from exo_pin.mechanism.params import DEFAULT_PARAMS_PATH, load_params
+    from exo_pin.wearer.device_file import load_device
+    from exo_pin.wearer.mount import load_mount
+    from exo_pin.wearer.muscle_report import read_wearer_muscles
+    from exo_pin.wearer.study import run_wearer_study
+    from exo_pin.wearer.summary import summarise_wearer
+
+    argv = ["wearer", "--setup", str(SETUP), "--no-fit", "--end-stops", "--side", "r"]
+    assert main([*argv, "--out", str(tmp_path)]) == 0
+    capsys.readouterr()
+    params, mount = load_params(), load_mount().only("r")
+    parts, section = load_device(None, params), load_section(DEFAULT_PARAMS_PATH)
+    spring = SpringLaw.from_user(params.k_N_per_mm, params.F0_N, compression_only=False)
+    study = run_wearer_study(
+        trial, mount, params, spring=spring, load_kg=mount.load_kg, parts=parts,
+        section=section, end_stop_N_per_m=500_000.0,
+    )  # fmt: skip
+    muscles = read_wearer_muscles(trial.human.path, trial.human)
+    assert muscles is not None
+    summary = summarise_wearer(
+        study, trial, read_setup(SETUP), params_file=str(DEFAULT_PARAMS_PATH),
+        mount_file=mount.path, parts=parts, muscles=muscles,
+    )  # fmt: skip
+    assert summary.muscles is not None
+    record = summary.record()
+    written = json.loads((tmp_path / "summary.json").read_text())
+    # the muscle level's wall time is the one value that differs from run to run
+    assert written["muscles"].pop("seconds") > 0 and record["muscles"].pop("seconds") > 0
+    (tmp_path / "summary.json").write_text(json.dumps(written))
+    _same(record, tmp_path / "summary.json")
+    # typed: the cuffs carry the device (their checks' worst values are rounding), and each
+    # condition's Umberger rate is a walking rate of a few W/kg
+    assert summary.cuff_checks.balance < 1e-9 and summary.cuff_checks.massless < 1e-9
+    for level in summary.muscles.summary.conditions.values():
+        assert 1.0 < level.metabolic["Umberger2010"].W_per_kg < 20.0

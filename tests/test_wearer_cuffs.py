@@ -20,8 +20,9 @@ from exo_pin.wearer.cuff_checks import (
     pin_couples,
 )
 from exo_pin.wearer.cuff_report import (
-    cuff_record,
+    CuffChecks,
     cuff_self_checks,
+    cuff_summary,
     cuff_table,
     format_cuff_table,
     sto_columns,
@@ -226,7 +227,7 @@ def test_columns_table_and_record(study):
     assert r.axial_rms_N <= r.axial_peak_N
     text = format_cuff_table(rows)
     assert ("OVER" in text) == (not all(r.within_limits for r in rows))
-    rec = json.loads(json.dumps(cuff_record(by_cond, {"balance": 1e-16})))
+    rec = json.loads(json.dumps(cuff_summary(by_cond, CuffChecks(1e-16, 0.0, 0.0)).record()))
     assert rec["conditions"]["exo_load"]["shank_l"]["axial_limit_N"] == 700.0
     assert rec["straps"]["thigh_r"]["body"] == "femur_r"
 
@@ -288,14 +289,14 @@ def test_the_study_helpers_cover_every_device_condition(study):
     by_cond = study_cuffs(study)
     assert list(by_cond) == [c for c in study.conditions if c.startswith("exo")]
     worst = study_cuff_checks(study, by_cond)
-    checks = cuff_self_checks(worst["balance"], worst["massless"], worst["moments"])
+    checks = cuff_self_checks(worst.balance, worst.massless, worst.moments)
     assert all(c.passed for c in checks), [c.line() for c in checks]
     # a wrong pin force anywhere fails the printed check
     bad = dict(by_cond)
     cond = study.conditions["exo"]
     bad["exo"] = _cuffs(cond, moments=replace(cond.moments, pin_forces=2 * cond.moments.pin_forces))
     worst = study_cuff_checks(study, bad)
-    assert not cuff_self_checks(worst["balance"], worst["massless"], worst["moments"])[2].passed
+    assert not cuff_self_checks(worst.balance, worst.massless, worst.moments)[2].passed
 
 
 def test_the_device_files_attachments_reach_the_straps(study, tmp_path):

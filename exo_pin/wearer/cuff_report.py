@@ -8,6 +8,7 @@ the strap's limits as a table and in ``summary.json``; the three checks of
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -16,7 +17,7 @@ from numpy.typing import NDArray
 
 from ..selfcheck import Check, at_most
 from .cuff_checks import balance_disagreement, massless_disagreement, moments_disagreement
-from .cuff_straps import StrapSpec, default_attachments, device_straps
+from .cuff_straps import Attachment, StrapSpec, default_attachments, device_straps
 from .cuffs import CUFF_ASSUMPTIONS, CuffLoad, CuffLoads, cuff_wrenches
 
 if TYPE_CHECKING:
@@ -26,9 +27,11 @@ __all__ = [
     "BALANCE_LIMIT",
     "MASSLESS_LIMIT_N",
     "MOMENTS_LIMIT_NM",
+    "CuffChecks",
     "CuffRow",
-    "cuff_record",
+    "CuffSummary",
     "cuff_self_checks",
+    "cuff_summary",
     "cuff_table",
     "format_cuff_table",
     "sto_columns",
@@ -167,16 +170,30 @@ def format_cuff_table(rows: list[CuffRow]) -> str:
     return "\n".join(lines)
 
 
-def cuff_record(
-    loads_by_condition: dict[str, CuffLoads], checks: dict[str, float] | None = None
-) -> dict[str, Any]:
-    """``summary.json``'s ``cuffs`` entry: the straps (where, area, limits, source), the
-    assumptions, per condition the rows of :func:`cuff_table`, and the checks' values."""
-    straps: dict[str, Any] = {}
-    for loads in loads_by_condition.values():
-        for c in loads.cuffs:
-            a = c.attachment
-            straps[a.label] = {
+@dataclass(frozen=True)
+class CuffChecks:
+    """The three cuff checks' worst values over the conditions (:func:`study_cuff_checks`):
+    ``balance`` (relative), ``massless`` [N, N·m], ``moments`` [N·m, N]."""
+
+    balance: float
+    massless: float
+    moments: float
+
+
+@dataclass(frozen=True)
+class CuffSummary:
+    """``summary.json``'s ``cuffs``: the straps (by label), per condition and strap its row of
+    :func:`cuff_table`, and the checks' values (``None``: not computed)."""
+
+    straps: Mapping[str, Attachment]
+    rows: tuple[CuffRow, ...]
+    checks: CuffChecks | None = None
+
+    def record(self) -> dict[str, Any]:
+        """The JSON-ready record: the assumptions, the straps (where, area, limits, source), per
+        condition the rows (with ``within_limits``), and the checks."""
+        straps = {
+            label: {
                 "link": a.link,
                 "body": a.body,
                 "side": a.side,
@@ -188,20 +205,33 @@ def cuff_record(
                 "pressure_limit_kPa": a.pressure_limit_kPa,
                 "source": a.source,
             }
-    conditions: dict[str, Any] = {}
-    for r in cuff_table(loads_by_condition):
-        row = asdict(r)
-        row.pop("condition")
-        row["within_limits"] = r.within_limits
-        conditions.setdefault(r.condition, {})[f"{r.name}_{r.side}"] = row
-    out: dict[str, Any] = {
-        "assumptions": list(CUFF_ASSUMPTIONS),
-        "straps": straps,
-        "conditions": conditions,
-    }
-    if checks is not None:
-        out["checks"] = dict(checks)
-    return out
+            for label, a in self.straps.items()
+        }
+        conditions: dict[str, Any] = {}
+        for r in self.rows:
+            row = asdict(r)
+            row.pop("condition")
+            row["within_limits"] = r.within_limits
+            conditions.setdefault(r.condition, {})[f"{r.name}_{r.side}"] = row
+        out: dict[str, Any] = {
+            "assumptions": list(CUFF_ASSUMPTIONS),
+            "straps": straps,
+            "conditions": conditions,
+        }
+        if self.checks is not None:
+            out["checks"] = asdict(self.checks)
+        return out
+
+
+def cuff_summary(
+    loads_by_condition: dict[str, CuffLoads], checks: CuffChecks | None = None
+) -> CuffSummary:
+    """The straps of every condition, the rows of :func:`cuff_table`, and the checks."""
+    straps: dict[str, Attachment] = {}
+    for loads in loads_by_condition.values():
+        for c in loads.cuffs:
+            straps[c.attachment.label] = c.attachment
+    return CuffSummary(straps, tuple(cuff_table(loads_by_condition)), checks)
 
 
 def cuff_self_checks(balance: float, massless: float, moments: float) -> list[Check]:
@@ -246,7 +276,7 @@ def study_cuffs(study: WearerStudy, spec: list[StrapSpec] | None = None) -> dict
     return out
 
 
-def study_cuff_checks(study: WearerStudy, cuffs: dict[str, CuffLoads]) -> dict[str, float]:
+def study_cuff_checks(study: WearerStudy, cuffs: dict[str, CuffLoads]) -> CuffChecks:
     """The three checks' worst values over the conditions of ``cuffs``: ``balance`` (relative),
     ``massless`` [N, N·m] and ``moments`` [N·m, N] (against no device with the same load)."""
     worst = {"balance": 0.0, "massless": 0.0, "moments": 0.0}
@@ -260,4 +290,4 @@ def study_cuff_checks(study: WearerStudy, cuffs: dict[str, CuffLoads]) -> dict[s
             "moments": moments_disagreement(cond, ref, loads),
         }
         worst = {k: max(worst[k], values[k]) for k in worst}
-    return worst
+    return CuffChecks(**worst)

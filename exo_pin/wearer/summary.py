@@ -14,8 +14,9 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from .cuff_report import (
-    cuff_record,
+    CuffChecks,
     cuff_self_checks,
+    cuff_summary,
     study_cuff_checks,
     study_cuffs,
 )
@@ -141,7 +142,7 @@ class WearerSummary:
     legs: Mapping[str, DeviceLeg]
     assumptions: tuple[str, ...]
     cuffs: dict[str, CuffLoads]
-    cuff_checks: dict[str, float]
+    cuff_checks: CuffChecks
     muscles: MuscleLevel | None
     checks: StudyChecks
     self_checks: tuple[Check, ...]
@@ -177,7 +178,7 @@ class WearerSummary:
             },
             "sides": {s: leg.record() for s, leg in self.legs.items()},
             "assumptions": list(self.assumptions),
-            "cuffs": cuff_record(self.cuffs, self.cuff_checks),
+            "cuffs": cuff_summary(self.cuffs, self.cuff_checks).record(),
             "muscles": None if self.muscles is None else self.muscles.summary.record(),
             "checks": self.checks.record(),
             "self_checks": checks_record(self.self_checks),
@@ -221,7 +222,7 @@ def summarise_wearer(
     progress("      the straps' wrenches on the wearer (cuffs) and their checks")
     cuffs = study_cuffs(study)
     cuff_chk = study_cuff_checks(study, cuffs)
-    self_checks += cuff_self_checks(**cuff_chk)
+    self_checks += cuff_self_checks(cuff_chk.balance, cuff_chk.massless, cuff_chk.moments)
     level = None
     if muscles is not None:
         from .muscle_report import muscle_level
