@@ -433,3 +433,25 @@ def test_the_wearer_summary_with_muscles_is_the_library_record(tmp_path, capsys,
     assert summary.cuff_checks.balance < 1e-9 and summary.cuff_checks.massless < 1e-9
     for level in summary.muscles.summary.conditions.values():
         assert 1.0 < level.metabolic["Umberger2010"].W_per_kg < 20.0
+
+
+def test_the_so_summary_is_the_library_record(tmp_path, capsys) -> None:
+    from exo_pin.muscles.so_report import so_checks
+    from exo_pin.muscles.so_run import run_so
+    from exo_pin.muscles.so_setup import read_so_setup
+    from exo_pin.muscles.so_summary import SOSummary, summarise_so
+
+    so_setup = SETUP.parent.parent / "SO" / "walk_Setup_SO.xml"
+    assert main(["so", "--setup", str(so_setup), "--out", str(tmp_path)]) == 0
+    capsys.readouterr()
+    run = run_so(read_so_setup(so_setup))
+    summary = summarise_so(run, so_checks(run))
+    assert isinstance(summary, SOSummary)
+    _same(summary.record(), tmp_path / "summary.json")
+    # typed: the muscles carry the knee (its reserve stays below 1 N·m), every muscle's
+    # activation within [0, 1]
+    assert summary.coordinates["knee_angle_r"].peak_reserve < 1.0
+    for name, use in summary.actuators.items():
+        if use.kind == "muscle":
+            assert 0.0 <= use.peak_control <= 1.0, name
+    assert summary.frames == 91 and all(c.passed for c in summary.self_checks or ())

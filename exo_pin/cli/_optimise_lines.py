@@ -4,12 +4,17 @@ comparisons."""
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ..design.study import SpringDesignStudy
+    from ..wearer.spring_choice import SpringOptimum
+    from ..wearer.spring_compare import SpringComparison
+    from ..wearer.spring_muscle_compare import Comparison
 
 
-def print_design(
-    study: Any, record: dict[str, Any], source: str, n: int, vary: tuple[str, ...]
-) -> None:
+def print_design(study: SpringDesignStudy, source: str, n: int, vary: tuple[str, ...]) -> None:
     """The design over a gait: the optimum, the objective there and at the study's springs, the
     per-joint change, the sensitivity and IPOPT's status."""
     from ..numbers import fixed
@@ -29,13 +34,21 @@ def print_design(
         + ("" if "F0" in vary else " (F0 fixed)")
     )
     print(f"  objective at the optimum     {study.objective_value:10.4f} {u}")
-    for label, value, key in (
-        (f"k = {study.nominal_k_N_per_mm:g} N/mm", study.objective_at_nominal_k, "nominal_k"),
-        (f"k = {study.study_k_N_per_mm:g}", study.objective_at_study_k, "study_k"),
+    for label, value, better in (
+        (
+            f"k = {study.nominal_k_N_per_mm:g} N/mm",
+            study.objective_at_nominal_k,
+            study.improvement_over_nominal_k_pct,
+        ),
+        (
+            f"k = {study.study_k_N_per_mm:g}",
+            study.objective_at_study_k,
+            study.improvement_over_study_k_pct,
+        ),
     ):
         print(
             f"  at the study's {label:<14}{value:10.4f} {u} "
-            f"({record[f'improvement_over_{key}_pct']:+.2f}% better at the optimum)"
+            f"({better:+.2f}% better at the optimum)"
         )
     print(f"  with no spring               {study.objective_no_spring:10.4f} {u}")
     if study.mirror_objective_value is not None:
@@ -59,7 +72,7 @@ def print_design(
     )
 
 
-def _table(rows: list[Any], unit: str) -> str:
+def _table(rows: Sequence[SpringOptimum], unit: str) -> str:
     """One line per load: the optimum, its value and the comparisons."""
     head = (
         f"{'load':>6} {'k N/mm':>8} {'F0 N':>7} {'a5 mm':>7} {'optimum':>9} {'no spring':>9} "
@@ -67,17 +80,21 @@ def _table(rows: list[Any], unit: str) -> str:
     )
     lines = [f"objective in {unit}", head]
     for o in rows:
-        r = o.record()
         lines.append(
             f"{o.load_kg:>4g}kg {o.k_N_per_m / 1000:8.3f} {o.F0_N:7.1f} {o.a5_mm:7.2f} "
             f"{o.value:9.4f} {o.value_no_spring:9.4f} {o.at_study_k[2.0]:9.4f} "
-            f"{o.at_study_k[5.7995]:9.4f} {r['ipopt']['relative_difference']:9.1e}  "
+            f"{o.at_study_k[5.7995]:9.4f} {o.ipopt_relative_difference:9.1e}  "
             f"{', '.join(o.on_bounds) or 'none (interior)'}"
         )
     return "\n".join(lines)
 
 
-def print_wearer(source: str, results: list[Any], comparisons: list[Any], muscles: Any) -> None:
+def print_wearer(
+    source: str,
+    results: Sequence[SpringOptimum],
+    comparisons: Sequence[SpringComparison],
+    muscles: Comparison | None,
+) -> None:
     """The spring for walking: one line per load, the sensitivity and where ``k`` lies against
     the literature, the stroke, the comparisons and (with a muscle objective) the muscles'."""
     from ..wearer.spring_choice import LITERATURE_K_N_PER_MM
@@ -89,13 +106,13 @@ def print_wearer(source: str, results: list[Any], comparisons: list[Any], muscle
     print(_table(results, main.unit))
     lo, hi = LITERATURE_K_N_PER_MM
     for o in results:
-        s = o.record()["sensitivity"]
+        s = o.sensitivity
         k = o.k_N_per_m / 1000
         where = "inside" if lo <= k <= hi else "outside"
         print(
-            f"  {o.load_kg:g} kg: dJ/dk = {s['d_objective_dk_per_N_per_mm']:.4g} {o.unit} per N/mm;"
-            f" within 1 % of the optimum for k in [{s['k_within_1pct_N_per_mm'][0]:.2f}, "
-            f"{s['k_within_1pct_N_per_mm'][1]:.2f}] N/mm; k = {k:.3f} N/mm is {where} the "
+            f"  {o.load_kg:g} kg: dJ/dk = {s.d_objective_dk_per_N_per_mm:.4g} {o.unit} per N/mm;"
+            f" within 1 % of the optimum for k in [{s.k_within_1pct_N_per_mm[0]:.2f}, "
+            f"{s.k_within_1pct_N_per_mm[1]:.2f}] N/mm; k = {k:.3f} N/mm is {where} the "
             f"{lo:g}-{hi:g} kN/m of passive-exoskeleton studies"
         )
         if o.stroke_limit_a5_mm is not None:

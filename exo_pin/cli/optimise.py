@@ -242,7 +242,7 @@ def _design(
         F0_N=study.F0_N,
     )
     png = folder.write_with("optimise.png", lambda tmp: plot_objective_curve(curve, tmp))
-    print_design(study, record, gait.source, n, vary)
+    print_design(study, gait.source, n, vary)
     print()
     print(f"wrote {json_path}")
     print(f"wrote {png}")

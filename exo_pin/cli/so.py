@@ -103,15 +103,9 @@ def run(args: argparse.Namespace) -> int:
     import sys
     import time
 
-    from ..muscles.so_report import (
-        output_names,
-        so_checks,
-        summary,
-        summary_table,
-        write_outputs,
-    )
+    from ..muscles.so_report import output_names, so_checks, summary_table, write_outputs
     from ..muscles.so_run import run_so
-    from ..selfcheck import checks_record
+    from ..muscles.so_summary import summarise_so
     from ._outputs import enforce_checks, output_folder
 
     def progress(text: str) -> None:
@@ -129,22 +123,20 @@ def run(args: argparse.Namespace) -> int:
         f"\n{r.times.size} frames, {len(r.muscles)} muscles, {len(r.actuators)} actuators; "
         f"Σ objective {r.objective.sum():.6g} (exponent {r.exponent:g})"
     )
-    record = summary(so)
-    weak = record["frames_where_muscles_were_not_enough"]
-    if weak["count"]:
-        coords = sorted({w["coordinate"] for w in weak["frames"]})
+    checks = so_checks(so)
+    summ = summarise_so(so, checks)
+    if summ.weak_frames:
+        coords = sorted({w.coordinate for w in summ.weak_frames})
         print(
-            f"the muscles were not enough (reserves > 5 %) at {weak['count']} "
+            f"the muscles were not enough (reserves > 5 %) at {len(summ.weak_frames)} "
             f"frame-coordinates: {', '.join(coords)}"
         )
     print()
-    checks = so_checks(so)
     with output_folder(args, args.out) as folder:
         folder.check_free(*output_names(so))
         enforce_checks(checks, args)
         progress("[3/3] writing the activations, the forces and the summary")
-        record["self_checks"] = checks_record(checks)
-        paths = write_outputs(so, folder, record)
+        paths = write_outputs(so, folder, summ.record())
     print()
     for path in paths:
         print(f"wrote {path}")

@@ -75,6 +75,19 @@ class SpringDesignStudy:
     problem: DesignProblem
     unit: str
 
+    @property
+    def improvement_over_nominal_k_pct(self) -> float:
+        """How much lower the optimum is than the parameter file's ``k`` (F0 = 0) [%]."""
+        return (
+            100 * (self.objective_at_nominal_k - self.objective_value) / self.objective_at_nominal_k
+        )
+
+    @property
+    def improvement_over_study_k_pct(self) -> float:
+        """How much lower the optimum is than the study's optimum ``k`` (F0 = 0) [%]."""
+        gain = self.objective_at_study_k - self.objective_value
+        return 100 * gain / self.objective_at_study_k
+
     def record(self) -> dict[str, Any]:
         """The ``optimise.json`` record."""
         out: dict[str, Any] = {
@@ -89,12 +102,8 @@ class SpringDesignStudy:
             "study_k_N_per_mm": self.study_k_N_per_mm,
             "objective_at_study_k": self.objective_at_study_k,
             "objective_no_spring": self.objective_no_spring,
-            "improvement_over_nominal_k_pct": 100
-            * (self.objective_at_nominal_k - self.objective_value)
-            / self.objective_at_nominal_k,
-            "improvement_over_study_k_pct": 100
-            * (self.objective_at_study_k - self.objective_value)
-            / self.objective_at_study_k,
+            "improvement_over_nominal_k_pct": self.improvement_over_nominal_k_pct,
+            "improvement_over_study_k_pct": self.improvement_over_study_k_pct,
             "per_joint_rms_change_vs_no_spring_pct": self.per_joint_change_pct,
             "d_objective_dk_per_N_per_mm": self.d_objective_dk_per_N_per_mm,
             "active_constraints": list(self.active_constraints),

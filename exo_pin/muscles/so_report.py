@@ -5,7 +5,8 @@
 * ``<name>_StaticOptimization_force.sto``: the forces in the same order, then the external
   forces as OpenSim's ForceReporter writes them (``<body>_<force>_Fx … _pz … _Tz``);
 * ``summary.json``: per actuator the peak and mean |force| and control, the reserves' and
-  residuals' share, the frames where the muscles alone were not enough, the self-checks;
+  residuals' share, the frames where the muscles alone were not enough, the self-checks (the
+  typed :class:`~exo_pin.muscles.so_summary.SOSummary`'s ``record()``);
 * self-checks: the balance ``muscles + actuators = τ`` at every frame (≤ 1e-6 N·m), the KKT
   stationarity of each frame's problem (≤ 1e-8), activations inside their bounds.
 """
@@ -27,7 +28,17 @@ if TYPE_CHECKING:
     from exo_pin.output_folder import OutputFolder
     from exo_pin.selfcheck import Check
 
-__all__ = ["BALANCE_TOL", "KKT_TOL", "output_names", "so_checks", "summary", "summary_table"]
+__all__ = [
+    "BALANCE_TOL",
+    "KKT_TOL",
+    "MARK",
+    "RESERVE_SHARE",
+    "output_names",
+    "run_columns",
+    "so_checks",
+    "summary_table",
+    "write_outputs",
+]
 
 BALANCE_TOL = 1e-6  # N·m (N): muscles + actuators against the generalized forces
 KKT_TOL = 1e-8  # natural residual of the stationarity conditions (control units)
@@ -42,7 +53,7 @@ def output_names(run: SORun) -> tuple[str, str, str]:
     return f"{stem}_activation.sto", f"{stem}_force.sto", JSON_NAME
 
 
-def _columns(run: SORun) -> tuple[np.ndarray, np.ndarray]:
+def run_columns(run: SORun) -> tuple[np.ndarray, np.ndarray]:
     """(controls, forces), (T, len(order)) in OpenSim's order."""
     r = run.result
     names = list(r.muscles) + list(r.actuators)
@@ -91,76 +102,9 @@ def so_checks(run: SORun) -> list[Check]:
     ]
 
 
-def summary(run: SORun) -> dict[str, Any]:
-    """The JSON-ready summary of a run."""
-    r = run.result
-    u, f = _columns(run)
-    muscle = set(r.muscles)
-    per = {
-        n: {
-            "kind": "muscle" if n in muscle else "actuator",
-            "peak_force": float(np.abs(f[:, j]).max()),
-            "mean_abs_force": float(np.abs(f[:, j]).mean()),
-            "peak_control": float(np.abs(u[:, j]).max()),
-            "mean_control": float(u[:, j].mean()),
-        }
-        for j, n in enumerate(run.order)
-    }
-    kind = {a.name: a.kind for a in run.actuators}
-    is_res = np.array([kind[n] == "CoordinateActuator" for n in r.actuators], dtype=bool)
-    part = np.einsum("tnk,tk->tnk", r.actuator_gains, r.controls)
-    reserve = np.abs(part[:, :, is_res].sum(axis=2))
-    residual = np.abs(part[:, :, ~is_res].sum(axis=2))
-    need = np.abs(r.moments)
-    coords: dict[str, Any] = {}
-    weak: list[dict[str, Any]] = []
-    spanned = np.any(r.moment_arms != 0, axis=(0, 2))
-    for i, c in enumerate(r.coordinates):
-        if not r.constrained[i]:
-            continue
-        coords[c] = {
-            "peak_generalized_force": float(need[:, i].max()),
-            "peak_reserve": float(reserve[:, i].max()),
-            "mean_reserve": float(reserve[:, i].mean()),
-            "peak_residual": float(residual[:, i].max()),
-            "mean_residual": float(residual[:, i].mean()),
-            "crossed_by_muscles": bool(spanned[i]),
-        }
-        if not spanned[i]:
-            continue
-        share = reserve[:, i] / np.maximum(need[:, i], 1e-9)
-        for t in np.flatnonzero((share > RESERVE_SHARE) & (reserve[:, i] > 1.0)):
-            weak.append(
-                {"time_s": float(r.times[t]), "coordinate": c, "reserve": float(reserve[t, i])}
-            )
-    weak.sort(key=lambda w: (w["time_s"], w["coordinate"]))
-    s = run.setup
-    return {
-        "tool": MARK,
-        "model": str(s.model_file),
-        "motion": str(s.coordinates_file),
-        "external_loads": None if s.external_loads_file is None else str(s.external_loads_file),
-        "force_set_files": [str(p) for p in s.force_set_files],
-        "setup": None if s.path is None else str(s.path),
-        "frames": int(r.times.size),
-        "time_range_s": [float(r.times[0]), float(r.times[-1])],
-        "activation_exponent": r.exponent,
-        "use_muscle_physiology": r.physiology,
-        "objective_sum": float(r.objective.sum()),
-        "actuators": per,
-        "coordinates": coords,
-        "frames_where_muscles_were_not_enough": {
-            "rule": f"the reserves (CoordinateActuators) carry > {RESERVE_SHARE:.0%} (and "
-            "> 1 N·m) of the generalized force of a coordinate the muscles cross",
-            "count": len(weak),
-            "frames": weak,
-        },
-    }
-
-
 def summary_table(run: SORun) -> str:
     """A printed table: per actuator peak force and control, mean control."""
-    u, f = _columns(run)
+    u, f = run_columns(run)
     muscle = set(run.result.muscles)
     kind = {a.name: a.kind for a in run.actuators}
     coord_of = {a.name: a.coordinate or "" for a in run.actuators}
@@ -183,7 +127,7 @@ def summary_table(run: SORun) -> str:
 def write_outputs(run: SORun, folder: OutputFolder, record: dict[str, Any]) -> list[Path]:
     """Write the two ``.sto`` files and ``summary.json`` through an entered output folder."""
     act_name, force_name, json_name = output_names(run)
-    u, f = _columns(run)
+    u, f = run_columns(run)
     r = run.result
     ext_labels, ext = run.external
     act = format_storage(

@@ -46,6 +46,28 @@ _UNITS = {"rms": "N·m", "peak": "N·m", "work": "J"}
 
 
 @dataclass(frozen=True)
+class Sensitivity:
+    """How the objective changes with ``k`` about the optimum, at its ``F0`` and ``a5``:
+    ``dJ/dk`` [unit per N/mm], the ``k`` range [N/mm] whose objective stays within 1 % of the
+    optimum's, and the objective 1 N/mm below and above."""
+
+    d_objective_dk_per_N_per_mm: float
+    k_within_1pct_N_per_mm: tuple[float, float]
+    at_k_minus_1_N_per_mm: float
+    at_k_plus_1_N_per_mm: float
+
+    def record(self) -> dict[str, Any]:
+        """The JSON-ready record (``optimise.json``'s ``sensitivity``)."""
+        return {
+            "d_objective_dk_per_N_per_mm": self.d_objective_dk_per_N_per_mm,
+            "k_within_1pct_N_per_mm": list(self.k_within_1pct_N_per_mm),
+            "at_k_minus_1_N_per_mm": self.at_k_minus_1_N_per_mm,
+            "at_k_plus_1_N_per_mm": self.at_k_plus_1_N_per_mm,
+            "note": "at the optimum's F0 and a5",
+        }
+
+
+@dataclass(frozen=True)
 class SpringOptimum:
     """The optimum for one load.
 
@@ -77,7 +99,7 @@ class SpringOptimum:
     ipopt_value: float
     ipopt_k_N_per_m: float
     ipopt_F0_N: float
-    sensitivity: dict[str, Any]
+    sensitivity: Sensitivity
     a5_search: tuple[tuple[float, float | None], ...]
     stroke_limit_a5_mm: float | None
     problem: WearerDesignProblem
@@ -85,6 +107,11 @@ class SpringOptimum:
     @property
     def unit(self) -> str:
         return _UNITS[self.objective]
+
+    @property
+    def ipopt_relative_difference(self) -> float:
+        """IPOPT's exact objective against the optimum's, relative."""
+        return (self.ipopt_value - self.value) / abs(self.value)
 
     def record(self) -> dict[str, Any]:
         """The JSON record (the issue's keys; k in N/mm)."""
@@ -111,12 +138,12 @@ class SpringOptimum:
                 "k_N_per_mm": self.ipopt_k_N_per_m / 1000.0,
                 "F0_N": self.ipopt_F0_N,
                 "objective_value": self.ipopt_value,
-                "relative_difference": (self.ipopt_value - self.value) / abs(self.value),
+                "relative_difference": self.ipopt_relative_difference,
                 "note": "IPOPT on the smoothed problem (compression-only law and the positive "
                 "part of the work smoothed with 1 N and 1 W); value = the exact objective at "
                 "IPOPT's point",
             },
-            "sensitivity": self.sensitivity,
+            "sensitivity": self.sensitivity.record(),
             "literature": {
                 "k_range_N_per_mm": [lo, hi],
                 "optimum_within": bool(lo <= k_mm <= hi),
@@ -131,7 +158,7 @@ def _pct(new: float, old: float) -> float | None:
     return None if old == 0 else 100.0 * (new - old) / old
 
 
-def _sensitivity(p: WearerDesignProblem, objective: str, k: float, f0: float) -> dict[str, Any]:
+def _sensitivity(p: WearerDesignProblem, objective: str, k: float, f0: float) -> Sensitivity:
     b = p.bounds
     h = 10.0  # N/m = 0.01 N/mm
     lo, hi = max(k - h, b.k_min_N_per_m), min(k + h, b.k_max_N_per_m)
@@ -139,13 +166,12 @@ def _sensitivity(p: WearerDesignProblem, objective: str, k: float, f0: float) ->
     ks = np.linspace(b.k_min_N_per_m, b.k_max_N_per_m, 601)
     vals = np.array([p.value(objective, kk, f0) for kk in ks])
     ok = ks[vals <= 1.01 * p.value(objective, k, f0)]
-    return {
-        "d_objective_dk_per_N_per_mm": d,
-        "k_within_1pct_N_per_mm": [float(ok.min()) / 1000.0, float(ok.max()) / 1000.0],
-        "at_k_minus_1_N_per_mm": p.value(objective, max(k - 1000.0, 0.0), f0),
-        "at_k_plus_1_N_per_mm": p.value(objective, k + 1000.0, f0),
-        "note": "at the optimum's F0 and a5",
-    }
+    return Sensitivity(
+        d_objective_dk_per_N_per_mm=d,
+        k_within_1pct_N_per_mm=(float(ok.min()) / 1000.0, float(ok.max()) / 1000.0),
+        at_k_minus_1_N_per_mm=p.value(objective, max(k - 1000.0, 0.0), f0),
+        at_k_plus_1_N_per_mm=p.value(objective, k + 1000.0, f0),
+    )
 
 
 def optimise_for_wearer(
