@@ -2,12 +2,13 @@
 
 For ``exo-pin id``, ``exo-pin wearer`` (its cuffs and muscle level included), ``exo-pin
 optimise`` (on a gait and ``--wearer``), ``exo-pin links`` (on a gait and ``--wearer``),
-``exo-pin sweep`` (on gaits and ``--wearer``) and ``exo-pin pipeline``'s wearer stage, the same
-run through the library gives the same ``summary.json`` / ``optimise.json`` / ``links.json`` /
-``best.json`` (the CLI only parses, calls the library and prints). Every value is compared
-exactly: the same inputs, through the same functions, give the same numbers (the muscle level's
-wall time aside). Every record is plain JSON: it reads back equal to itself (no tuples, no NumPy
-scalars, string keys).
+``exo-pin sweep`` (on gaits and ``--wearer``), ``exo-pin so``, ``exo-pin gait``, ``exo-pin
+workspace`` and ``exo-pin pipeline``'s wearer stage, the same run through the library gives the
+same ``summary.json`` / ``optimise.json`` / ``links.json`` / ``best.json`` /
+``*_fourier.json`` / ``workspace.json`` (the CLI only parses, calls the library and prints).
+Every value is compared exactly: the same inputs, through the same functions, give the same
+numbers (the wall times aside). Every record is plain JSON: it reads back equal to itself (no
+tuples, no NumPy scalars, string keys).
 """
 
 from __future__ import annotations
@@ -455,3 +456,48 @@ def test_the_so_summary_is_the_library_record(tmp_path, capsys) -> None:
         if use.kind == "muscle":
             assert 0.0 <= use.peak_control <= 1.0, name
     assert summary.frames == 91 and all(c.passed for c in summary.self_checks or ())
+
+
+def test_the_gait_fit_record_is_the_library_record(tmp_path, capsys) -> None:
+    from exo_pin.gait import fit_gait, load_gait
+    from exo_pin.gait.fit_record import read_fit_record
+    from exo_pin.gait.fit_summary import GaitFitSummary, summarise_fit
+    from exo_pin.gait.gait_input import GaitInput
+    from exo_pin.gait.trial import default_gait_path
+    from exo_pin.study.gait_checks import gait_checks
+
+    assert main(["gait", "--max-order", "6", "--out", str(tmp_path)]) == 0
+    capsys.readouterr()
+    path = default_gait_path()
+    trial, cycle = load_gait(path, "r")
+    fit = fit_gait(trial, cycle, max_order=6, rmse_target_deg=0.5, r2_min=0.95)
+    gait = GaitInput(fit, tuple(trial.assumptions), cycle.describe(), trial, cycle)
+    summary = summarise_fit(trial, cycle, fit, gait_checks(gait, 0.5, 0.95))
+    assert isinstance(summary, GaitFitSummary)
+    written = tmp_path / f"{path.stem}_fourier.json"
+    _same(summary.record(), written)
+    # typed: the fit read back from the file is the fit (every coefficient, exactly)
+    back = read_fit_record(written).fit
+    assert back.to_dict() == summary.fit.to_dict() and max(summary.fit.orders) <= 6
+
+
+def test_the_workspace_record_is_the_library_record(tmp_path, capsys) -> None:
+    from exo_pin.mechanism.params import DEFAULT_PARAMS_PATH, load_params
+    from exo_pin.mechanism.workspace import spring_workspace
+    from exo_pin.mechanism.workspace_summary import WorkspaceSummary, workspace_checks
+
+    assert main(["workspace", "--step-deg", "5", "--out", str(tmp_path)]) == 0
+    capsys.readouterr()
+    result = spring_workspace(load_params(), 5.0)
+    checks, skipped = workspace_checks(result)
+    assert skipped is None and len(checks) == 1
+    summary = WorkspaceSummary.of(result, str(DEFAULT_PARAMS_PATH), 0.0, checks)
+    record = summary.record()
+    written = json.loads((tmp_path / "workspace.json").read_text())
+    # the sweep's wall time is the one value that differs from run to run
+    assert written.pop("sweep_time_s") > 0 and record.pop("sweep_time_s") == 0.0
+    (tmp_path / "workspace.json").write_text(json.dumps(written))
+    _same(record, tmp_path / "workspace.json")
+    # typed: the closed form meets the numeric closure, and x_min <= x_max in the stroke
+    assert all(c.passed for c in summary.self_checks)
+    assert result.x_min_m <= result.x_min_in_stroke_m <= result.x_max_in_stroke_m <= result.x_max_m

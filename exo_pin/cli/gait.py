@@ -5,7 +5,10 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ..gait.fit_summary import GaitFitSummary
 
 from ._gait_args import add_gait_reading, read_options
 from ._outputs import add_output_options
@@ -116,8 +119,9 @@ def _unique_stems(files: list[Path]) -> list[str]:
 def _one(path: Path, stem: str, args: argparse.Namespace, options: dict[str, Any]) -> _Fitted:
     """Read, fit and check one FILE; print what was found (nothing is written yet)."""
     from ..gait import JOINT_LABELS, fit_gait, load_gait
+    from ..gait.fit_summary import summarise_fit
     from ..gait.gait_input import GaitInput
-    from ..selfcheck import checks_record, format_checks
+    from ..selfcheck import format_checks
     from ._outputs import gait_checks
 
     trial, cycle = load_gait(path, args.side, **options)
@@ -149,18 +153,7 @@ def _one(path: Path, stem: str, args: argparse.Namespace, options: dict[str, Any
         args.r2_min,
     )
     print("  " + format_checks(checks).replace("\n", "\n  "), flush=True)
-    record = fit.to_dict()
-    record["self_checks"] = checks_record(checks)
-    record["columns"] = dict(trial.columns)
-    record["assumptions"] = list(trial.assumptions)
-    record["cycle"] = {
-        "start_s": cycle.start_s,
-        "end_s": cycle.end_s,
-        "period_s": cycle.period_s,
-        "method": cycle.method,
-        "events_s": {k: list(v) for k, v in cycle.events_s.items()},
-    }
-    return _Fitted(stem, trial, cycle, fit, record, checks)
+    return _Fitted(stem, trial, cycle, fit, summarise_fit(trial, cycle, fit, checks), checks)
 
 
 @dataclass(frozen=True)
@@ -169,7 +162,7 @@ class _Fitted:
     trial: Any
     cycle: Any
     fit: Any
-    record: dict[str, Any]
+    summary: GaitFitSummary
     checks: list[Any]
 
     def write(self, folder: Any) -> None:
@@ -177,7 +170,7 @@ class _Fitted:
 
         from ..gait.plot import plot_fit
 
-        text = json.dumps(self.record, indent=2, ensure_ascii=False) + "\n"
+        text = json.dumps(self.summary.record(), indent=2, ensure_ascii=False) + "\n"
         json_path = folder.write_text(f"{self.stem}_fourier.json", text)
         csv_path = folder.write_text(f"{self.stem}_fourier.csv", self.fit.to_csv())
         png_path = folder.write_with(

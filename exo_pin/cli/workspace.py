@@ -27,9 +27,9 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import ParameterError
     from ..mechanism.params import DEFAULT_PARAMS_PATH, load_params
     from ..mechanism.workspace import STUDY_RANGES_DEG, spring_workspace
+    from ..mechanism.workspace_summary import WorkspaceSummary, workspace_checks
     from ..report.plots import plot_workspace
-    from ..selfcheck import checks_record
-    from ._outputs import output_folder
+    from ._outputs import enforce_checks, output_folder
 
     narrowest = min(hi - lo for lo, hi in STUDY_RANGES_DEG)
     step = args.step_deg
@@ -56,54 +56,17 @@ def run(args: argparse.Namespace) -> int:
         t0 = time.perf_counter()
         result = spring_workspace(params, step)
         dt = time.perf_counter() - t0
-        summary = result.summary()
-        summary["params_file"] = str(args.params or DEFAULT_PARAMS_PATH)
-        summary["sweep_time_s"] = dt
-        checks = _checks(args, result)
-        summary["self_checks"] = checks_record(checks)
-        json_path = folder.write_text("workspace.json", json.dumps(summary, indent=2) + "\n")
+        checks, skipped = workspace_checks(result, args.params)
+        if skipped is not None:
+            print(f"self-check skipped: {skipped}")
+        enforce_checks(checks, args)
+        summary = WorkspaceSummary.of(result, str(args.params or DEFAULT_PARAMS_PATH), dt, checks)
+        json_path = folder.write_text(
+            "workspace.json", json.dumps(summary.record(), indent=2) + "\n"
+        )
         png = folder.write_with("workspace.png", lambda tmp: plot_workspace(result, tmp))
     _print(args, result, dt, json_path, png)
     return 0
-
-
-def _checks(args: argparse.Namespace, result: Any) -> list[Any]:
-    """Closed form against Pinocchio's numeric closure at the two extremes (printed, enforced)."""
-    import math
-
-    from ..errors import ExoPinError
-    from ..mechanism.leg import load_leg
-    from ..mechanism.workspace import compression_by_closure
-    from ..selfcheck import Check, at_most
-    from ._outputs import enforce_checks
-
-    checks: list[Check] = []
-    if math.isfinite(result.x_min_m):
-        mech = load_leg(args.params)
-        worst, where = 0.0, result.argmin_deg
-        try:
-            for theta, x in (
-                (result.argmin_deg, result.x_min_m),
-                (result.argmax_deg, result.x_max_m),
-            ):
-                diff = abs(compression_by_closure(mech, theta) - x)
-                if diff >= worst:
-                    worst, where = diff, theta
-        except ExoPinError as exc:  # the path from the reference pose leaves the workspace
-            print(f"self-check skipped: closed form vs Pinocchio closure ({exc})")
-            enforce_checks(checks, args)
-            return checks
-        checks.append(
-            at_most(
-                "closed form vs Pinocchio closure",
-                worst,
-                1e-9,
-                "m",
-                detail=f"CS compression at x_min and x_max; worst at (θ1…θ4) = {where} deg",
-            )
-        )
-    enforce_checks(checks, args)
-    return checks
 
 
 def _memory_budget_bytes() -> int:
