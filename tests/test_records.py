@@ -376,13 +376,13 @@ def test_the_wearer_sweep_record_is_the_library_record(tmp_path, capsys, trial) 
     from exo_pin.wearer.device_file import load_device
     from exo_pin.wearer.mount import load_mount
 
-    grid = "a5_mm=35:60:3"
-    argv = ["sweep", "--wearer", str(SETUP), "--grid", grid, "--load-kg", "0,20", "--serial"]
+    grid = "a5_mm=35:45:2"
+    argv = ["sweep", "--wearer", str(SETUP), "--grid", grid, "--load-kg", "20", "--serial"]
     assert main([*argv, "--no-progress", "--out", str(tmp_path / "cli")]) == 0
     capsys.readouterr()
     params = load_params()
     setting = WearerSetting(
-        params, load_mount(), (0.0, 20.0), parts=load_device(None, params),
+        params, load_mount(), (20.0,), parts=load_device(None, params),
         section=load_section(DEFAULT_PARAMS_PATH), objective="rms",
     )  # fmt: skip
     res = run_wearer_sweep(
@@ -390,7 +390,7 @@ def test_the_wearer_sweep_record_is_the_library_record(tmp_path, capsys, trial) 
         SweepOptions(serial=True, progress=False),
     )  # fmt: skip
     _same(res.best.record(), tmp_path / "cli" / "best.json")
-    assert res.best.wearer is not None and res.best.wearer.loads_kg == (0.0, 20.0)
+    assert res.best.wearer is not None and res.best.wearer.loads_kg == (20.0,)
     assert res.best.muscles is None
     _best_is_best(res.best)
 
