@@ -12,7 +12,6 @@ the labels, and ``%16.8f`` numbers separated by tabs.
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MotionFileError
+from .storage_numbers import parse_table
 
 __all__ = [
     "ErrorFactory",
@@ -188,7 +188,7 @@ def read_storage_table(
     if not row_lines:
         raise error(path, "data", "no data rows after the column labels")
     rows = [lines[i - 1] for i in row_lines]
-    table = _fast_table(rows, len(labels))
+    table = parse_table(rows, len(labels))  # one conversion of the whole block
     bad: list[tuple[int, int, str]] = []
     if table is None or not np.all(np.isfinite(table)):  # find each bad cell and its text
         table = _slow_table(path, rows, row_lines, len(labels), error, bad)
@@ -271,29 +271,6 @@ def read_storage(path: str | Path) -> Storage:
         data=np.ascontiguousarray(table[:, 1:]),
         in_degrees=in_degrees,
     )
-
-
-def _fast_table(rows: list[str], width: int) -> np.ndarray | None:
-    """All rows as one (N, width) array when every row has ``width`` numbers; else None.
-
-    Rows are counted by their separators (tabs, or whitespace runs) and the numbers parsed in
-    one C pass; any doubt (a row of another length, an empty cell, a non-number) returns None
-    and the caller parses cell by cell for a precise message.
-    """
-    if "\t" in rows[0]:
-        if any(r.rstrip().count("\t") != width - 1 for r in rows):
-            return None
-    elif any(len(r.split()) != width for r in rows):
-        return None
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # older numpy warns where it stops at a non-number
-            flat = np.fromstring("\n".join(rows), dtype=float, sep=" ")
-    except ValueError:  # numpy 2 raises there
-        return None
-    if flat.size != len(rows) * width:
-        return None
-    return flat.reshape(len(rows), width)
 
 
 def _slow_table(
