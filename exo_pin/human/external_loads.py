@@ -141,10 +141,17 @@ class ExternalLoads:
     def sample(self, times: np.ndarray) -> tuple[SampledForce, ...]:
         """Evaluate every force's functions of time at ``times`` (OpenSim's function choice)."""
         times = np.asarray(times, dtype=float)
+        if not self.forces:
+            return ()
+        # one fit of every force's columns (the columns' splines are independent: the same
+        # numbers as one fit per force, for one banded solve)
+        columns = [f.force_columns + f.point_columns + f.torque_columns for f in self.forces]
+        every = _time_function(self.data, [c for cols in columns for c in cols])(times)
         out = []
-        for f in self.forces:
-            columns = f.force_columns + f.point_columns + f.torque_columns
-            values = _time_function(self.data, columns)(times)
+        at = 0
+        for f, cols_f in zip(self.forces, columns, strict=True):
+            values = every[:, at : at + len(cols_f)]
+            at += len(cols_f)
             k = 0
             parts: dict[str, np.ndarray | None] = {}
             for key, cols in (

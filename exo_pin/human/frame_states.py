@@ -1,7 +1,14 @@
-"""The human model at every frame of a motion, for the ID tool's route: one batched
-kinematics pass shared by the body poses that the loads and the stance checks need and by the
-inverse dynamics (:mod:`exo_pin.human.tree_dynamics`; frame by frame for models with ball or free
-joints)."""
+"""The human model at every frame of a motion, for the ID tool's route: one batched pass of
+placements shared by the body poses that the loads and the stance checks need and by the loads'
+share of the inverse dynamics (:mod:`exo_pin.human.tree_dynamics`; frame by frame for models
+with ball or free joints).
+
+The inverse dynamics of a one-dof tree is Pinocchio's ``rnea`` of every frame in one C++ call
+(:func:`~exo_pin.dynamics.tree_batch.rnea_frames`) minus the joint torques the external wrenches
+load the joints with (``Σ Jᵀ·w``, :meth:`~exo_pin.dynamics.tree_batch.TreeBatch.joint_torques`
+on the placements): RNEA is linear in the external wrenches, so this is ``rnea`` with ``fext``
+(equal to the batched tree's own RNEA to rounding, 1e-15 of the peak), without computing the
+bodies' velocities and accelerations in NumPy."""
 
 from __future__ import annotations
 
@@ -10,7 +17,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ..dynamics.tree_batch import TreeKinematics
+from ..dynamics.tree_batch import TreeKinematics, rnea_frames
 from ..errors import ParameterError
 from .osim import HumanModel, PointLoad
 from .tree_dynamics import batched_tree
@@ -23,7 +30,7 @@ Array = NDArray[np.float64]
 class FrameStates:
     """The human model at every frame of a motion, for the ID tool's route: the Pinocchio
     states, and (one-dof models) the batched kinematics shared by the body poses the loads and
-    the stance checks need and by the inverse dynamics.
+    the stance checks need and by the loads' share of the inverse dynamics.
 
     Args:
         hm: the model.
@@ -35,8 +42,8 @@ class FrameStates:
         self.tb = batched_tree(hm.model)
         self.kin: TreeKinematics | None = None
         if self.tb is not None:
-            Qp, Vp, Ap, self.J = hm.pin_states(q, qd, qdd)
-            self.kin = self.tb.kinematics(Qp, Vp, Ap)
+            self.Qp, self.Vp, self.Ap, self.J = hm.pin_states(q, qd, qdd)
+            self.kin = self.tb.kinematics(self.Qp)  # placements: poses and Jᵀ·w need no more
 
     def poses(self, bodies: Iterable[str]) -> dict[str, tuple[Array, Array]]:
         """Each body's orientation ``(T, 3, 3)`` and origin ``(T, 3)`` in ground."""
@@ -69,5 +76,5 @@ class FrameStates:
             j = int(model.frames[hm.body_frame[body]].parentJoint)
             F[:, j] += f
             M[:, j] += m + np.cross(p, f)
-        tau = self.tb.rnea(self.kin, (F, M))
+        tau = rnea_frames(model, self.Qp, self.Vp, self.Ap) - self.tb.joint_torques(self.kin, F, M)
         return np.einsum("tvn,tv->tn", self.J, tau)

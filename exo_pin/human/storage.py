@@ -184,10 +184,14 @@ def read_storage_table(
     labels = tuple(_split(lines[label_at]))
     if check_labels is not None:
         check_labels(path, labels, label_at + 1)
-    row_lines = [i + 1 for i in range(label_at + 1, len(lines)) if lines[i].strip()]
+    rows = lines[label_at + 1 :]
+    if all(map(str.strip, rows)):  # no blank line (one C pass): every line is a row
+        row_lines = list(range(label_at + 2, len(lines) + 1))
+    else:
+        row_lines = [i + 1 for i in range(label_at + 1, len(lines)) if lines[i].strip()]
+        rows = [lines[i - 1] for i in row_lines]
     if not row_lines:
         raise error(path, "data", "no data rows after the column labels")
-    rows = [lines[i - 1] for i in row_lines]
     table = parse_table(rows, len(labels))  # one conversion of the whole block
     bad: list[tuple[int, int, str]] = []
     if table is None or not np.all(np.isfinite(table)):  # find each bad cell and its text

@@ -42,11 +42,11 @@ def parse_table(rows: Sequence[str], width: int) -> np.ndarray | None:
     if not rows or width < 1:
         return None
     if "\t" in rows[0]:  # cells separated by tabs: count them (an empty cell is one)
-        stripped = [r.rstrip() for r in rows]  # OpenSim leaves trailing tabs in some files
+        stripped = list(map(str.rstrip, rows))  # OpenSim leaves trailing tabs in some files
+        if len(rows) * width >= ARROW_MIN_CELLS:  # pyarrow counts each row's cells itself
+            return _arrow_table("\n".join(stripped), width)
         if any(r.count("\t") != width - 1 for r in stripped):
             return None
-        if len(rows) * width >= ARROW_MIN_CELLS:
-            return _arrow_table("\n".join(stripped), width)
     elif any(len(r.split()) != width for r in rows):
         return None
     try:
