@@ -184,3 +184,27 @@ def test_one_segment_search_equals_the_three_calls(human, rng) -> None:
         np.testing.assert_array_equal(f0, s.function.value(x))
         np.testing.assert_array_equal(d1, s.function.d1(x))
         np.testing.assert_array_equal(d2, s.function.d2(x))
+
+
+def test_the_sorted_segment_search_is_opensims_binary_search(rng) -> None:
+    """``_segment`` (a sorted search, OpenSim's binary search only at knots) returns the
+    binary search's segment everywhere: between knots, at each knot (where two segments hold
+    it), a rounding step beside it, beyond both ends, at repeated knots and at NaN/inf."""
+    from exo_pin.human.osim_functions import _binary_search, _segment
+
+    for trial in range(300):
+        n = int(rng.integers(2, 15))
+        xk = np.sort(rng.normal(size=n))
+        if trial % 4 == 0:
+            xk = np.sort(np.append(xk[:-1], xk[0]))  # a knot twice
+        x = np.concatenate(
+            [
+                rng.normal(scale=2.0, size=40),
+                xk,
+                np.nextafter(xk, np.inf),
+                np.nextafter(xk, -np.inf),
+                [xk[0] - 1.0, xk[-1] + 1.0, np.nan, np.inf, -np.inf],
+            ]
+        )
+        np.testing.assert_array_equal(_segment(xk, x), _binary_search(xk, x))
+        assert int(_segment(xk, np.asarray(x[0]))) == int(_binary_search(xk, np.asarray(x[0])))

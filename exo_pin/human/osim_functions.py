@@ -134,7 +134,23 @@ def value_d1_d2(fn: OsimFunction, x: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 def _segment(xk: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """OpenSim's binary search: k with xk[k] <= x <= xk[k+1], vectorised, same tie-breaking."""
+    """OpenSim's binary search: k with xk[k] <= x <= xk[k+1], vectorised, same tie-breaking.
+
+    A value strictly between two knots, or outside them, has one answer (the search's): a
+    sorted search gives it. At a knot (two segments hold it) and for a non-finite value the
+    search's path decides, so it is run there (:func:`_binary_search`).
+    """
+    n = len(xk)
+    x = np.asarray(x, dtype=float)
+    k = np.asarray(np.clip(np.searchsorted(xk, x, side="right") - 1, 0, n - 2))
+    doubt = (x == xk[k]) | (x == xk[k + 1]) | ~np.isfinite(x)
+    if np.any(doubt):
+        k[doubt] = _binary_search(xk, x[doubt])
+    return k
+
+
+def _binary_search(xk: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """OpenSim's binary search itself, step by step over all values at once."""
     n = len(xk)
     lo = np.zeros(x.shape, dtype=int)
     hi = np.full(x.shape, n, dtype=int)
