@@ -227,3 +227,18 @@ def test_the_spline_is_the_natural_interpolating_one(rng) -> None:
         assert np.allclose(s(x[-1] + h), taylor, atol=1e-12)
     with pytest.raises(MotionFileError, match="too few"):
         gcv_spline(x[:5], y[:5], 5, "m.mot")
+
+
+def test_the_resampling_grid_is_the_running_sum_of_opensim(rng) -> None:
+    """``Storage::resample``'s grid, ``for (x = first; x <= last; x += dt)``, value for value
+    (its rounding included), also when ``last`` falls on the grid."""
+    from exo_pin.human.filtering import _running_grid
+
+    for k in range(2000):
+        first, dt = float(rng.normal()), float(10 ** rng.uniform(-4.0, -1.0))
+        last = first + (dt * int(rng.integers(1, 400)) if k % 3 == 0 else rng.uniform(0.0, 3.0))
+        grid, x = [], first
+        while x <= last:
+            grid.append(x)
+            x += dt
+        np.testing.assert_array_equal(_running_grid(first, last, dt), np.array(grid))

@@ -216,14 +216,24 @@ def resample(
     if (time[-1] - time[0]) / dt > MAX_RESAMPLE_SIZE:
         dt = (time[-1] - time[0]) / MAX_RESAMPLE_SIZE
     spline = gcv_spline(time, values, degree, source)
-    grid = []
-    x = float(time[0])
-    last = float(time[-1])
-    while x <= last:
-        grid.append(x)
-        x += dt
-    t = np.array(grid)
+    t = _running_grid(float(time[0]), float(time[-1]), dt)
     return t, np.asarray(spline(t)), dt
+
+
+def _running_grid(first: float, last: float, dt: float) -> np.ndarray:
+    """``x = first; while x <= last: x += dt``, every ``x`` kept: ``np.add.accumulate`` adds
+    one step at a time, left to right, so each value is rounded as the loop rounds it."""
+    steps = np.full(int((last - first) / dt) + 3, dt)  # a few past the end: cut below
+    steps[0] = first
+    grid = np.add.accumulate(steps)
+    if grid[-1] <= last:  # the rounding fell more than two steps behind: go on as the loop
+        more = []
+        x = float(grid[-1]) + dt
+        while x <= last:
+            more.append(x)
+            x += dt
+        grid = np.concatenate([grid, more])
+    return grid[grid <= last]
 
 
 def lowpass_storage(
