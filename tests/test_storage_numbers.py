@@ -8,6 +8,7 @@ cell-by-cell reader, whose messages name the file, line, column and text.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -104,3 +105,12 @@ def test_a_bad_cell_in_a_large_file_is_named(tmp_path: Path, rng, bad: str, word
     )
     for w in words:
         assert w in text
+
+
+def test_without_pyarrow_the_large_block_reads_the_same(rng, monkeypatch) -> None:
+    lines = ["\t".join(r) for r in _cells(rng, BIG)]
+    with_arrow = parse_table(lines, WIDTH)
+    monkeypatch.setitem(sys.modules, "pyarrow", None)  # `import pyarrow` raises ImportError
+    without = parse_table(lines, WIDTH)
+    assert with_arrow is not None and without is not None
+    assert with_arrow.view(np.int64).tolist() == without.view(np.int64).tolist()

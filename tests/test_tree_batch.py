@@ -110,6 +110,7 @@ def test_rnea_of_every_frame_equals_the_loop(rng) -> None:
     Q, V, A = (rng.normal(size=(T, model.nv)) for _ in range(3))
     ref = np.array([pin.rnea(model, data, Q[i], V[i], A[i]) for i in range(T)])
     np.testing.assert_array_equal(rnea_frames(model, Q, V, A), ref)
+    np.testing.assert_array_equal(rnea_frames(model, Q[:1], V[:1], A[:1]), ref[:1])  # one frame
 
 
 def test_pinocchio_still_has_rnea_in_parallel() -> None:

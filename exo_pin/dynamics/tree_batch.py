@@ -375,4 +375,4 @@ def rnea_frames(model: pin.Model, Q: Array, V: Array, A: Array) -> Array:
         data = model.createData()
         return np.array([pin.rnea(model, data, q, v, a) for q, v, a in zip(Q, V, A, strict=True)])
     out = pin.rneaInParallel(1, pin.ModelPool(model, 1), Q.T, V.T, A.T)
-    return np.asarray(out, dtype=float).T
+    return np.asarray(out, dtype=float).T.reshape(len(Q), model.nv)  # one frame: a vector

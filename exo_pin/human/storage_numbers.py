@@ -4,15 +4,16 @@ A ``.mot``/``.sto`` file is mostly a block of decimal numbers (a GRF file: 1501 
 columns). Parsed number by number, by ``float`` or by ``np.fromstring`` (~200 ns a number on
 a busy 2-core machine), it costs more than the inverse dynamics that use it. A large
 tab-separated block is therefore converted by pyarrow's CSV reader (a dependency already, for
-the sweep's parquet files; imported on the first large block), in one C++ pass whose numbers
-are correctly rounded, so each is the double ``float`` gives; a small block, or one separated
-by spaces, by ``np.fromstring``.
+the sweep's parquet files; imported on the first large block, ~0.2 s once a process) in one
+C++ pass (~30 ns a number) whose numbers are correctly rounded, so each is the double
+``float`` gives; a small block, or one separated by spaces, by ``np.fromstring``.
 
 :func:`parse_table` returns None at the first doubt: a row with another number of cells, an
 empty cell, or a cell that either converter refuses (pyarrow refuses ``1_0``, which ``float``
 reads; both refuse ``abc``). The caller (``human/storage.py``) then parses cell by cell, and a
-non-finite number (NaN, and the empty cells pyarrow reads as null) sends it there too, so every
-message names the file, line, column and text as before.
+non-finite number (a ``NaN`` cell, or pyarrow's ``nan(123)``) sends it there too, so every
+message names the file, line, column and text as before. Without pyarrow installed, every block
+goes to ``np.fromstring``.
 """
 
 from __future__ import annotations
@@ -36,15 +37,19 @@ def parse_table(rows: Sequence[str], width: int) -> np.ndarray | None:
         width: the number of cells each row must hold (>= 1).
 
     Returns:
-        the numbers, each the double ``float(cell)`` gives (NaN where a cell is empty or not
-        finite), or None when a row holds another number of cells or a cell is not a number.
+        the numbers, each the double ``float(cell)`` gives (the caller sends a NaN or an
+        infinity to its cell-by-cell reader), or None when a row holds another number of
+        cells, a cell is empty or a converter refuses it.
     """
     if not rows or width < 1:
         return None
     if "\t" in rows[0]:  # cells separated by tabs: count them (an empty cell is one)
         stripped = list(map(str.rstrip, rows))  # OpenSim leaves trailing tabs in some files
         if len(rows) * width >= ARROW_MIN_CELLS:  # pyarrow counts each row's cells itself
-            return _arrow_table("\n".join(stripped), width)
+            try:
+                return _arrow_table("\n".join(stripped), width)
+            except ImportError:  # an install without pyarrow: np.fromstring below
+                pass
         if any(r.count("\t") != width - 1 for r in stripped):
             return None
     elif any(len(r.split()) != width for r in rows):
@@ -61,7 +66,11 @@ def parse_table(rows: Sequence[str], width: int) -> np.ndarray | None:
 
 
 def _arrow_table(text: str, width: int) -> np.ndarray | None:
-    """Tab-separated rows of ``width`` cells converted by pyarrow's CSV reader, or None."""
+    """Tab-separated rows of ``width`` cells converted by pyarrow's CSV reader, or None.
+
+    Raises:
+        ImportError: pyarrow is not installed.
+    """
     import pyarrow as pa
     import pyarrow.csv as pa_csv
 
@@ -75,7 +84,7 @@ def _arrow_table(text: str, width: int) -> np.ndarray | None:
                 column_types=dict.fromkeys(names, pa.float64()), null_values=[]
             ),
         )
-    except (pa.ArrowInvalid, pa.ArrowTypeError):
+    except pa.ArrowException:  # a row of another length, a cell it cannot convert
         return None
     if table.num_rows != text.count("\n") + 1:
         return None
