@@ -149,3 +149,65 @@ def test_settled_levels_reach_the_minimum_of_the_level_by_level_route(name: str)
     rotational = np.array([hm.coordinates[i].motion_type == "rotational" for i in problem.free])
     diff = np.abs(X - X_ref).max(axis=0)
     assert np.all(np.where(rotational, np.degrees(diff) <= 1e-6, diff <= 1e-8)), diff
+
+
+def _finite_difference_hessian(kin, Q, measured, s, h: float = 1e-6) -> np.ndarray:
+    """∂g/∂q by central differences of :meth:`MarkerKinematics.gradient`, (T, n, n)."""
+    cols = np.arange(Q.shape[1])
+    out = np.empty((len(Q), Q.shape[1], Q.shape[1]))
+    for c in cols:
+        up, down = Q.copy(), Q.copy()
+        up[:, c] += h
+        down[:, c] -= h
+        g_up = kin.gradient(up, measured, s, cols)[1]
+        out[:, :, c] = (g_up - kin.gradient(down, measured, s, cols)[1]) / (2 * h)
+    return out
+
+
+@pytest.mark.parametrize("frames", [3, 7, TREE_FRAMES + 3])
+@pytest.mark.parametrize("name", list(MODELS))
+def test_the_hessians_are_jt_j_and_the_gradients_derivative(name: str, frames: int, rng) -> None:
+    """From the per-body sums: Gauss–Newton's matrix equals Σ s JᵀJ of the Jacobians to
+    rounding, and the exact Hessian the finite differences of the gradient (the knees'
+    translations follow splines of the knee angle: the φ'' terms and the order of a group's
+    dofs are in it). Markers 2 cm off, random weights, poses far from the default."""
+    hm, markers = _model(name)
+    kin = MarkerKinematics(hm, markers)
+    assert kin.hessians is not None
+    Q = np.array([c.default_value for c in hm.coordinates]) + rng.normal(
+        scale=0.4, size=(frames, hm.n)
+    )
+    P, J = kin.batch(Q)
+    assert J is not None
+    measured = P + rng.normal(scale=0.02, size=P.shape)
+    s = rng.uniform(0.0, 1.0, size=(frames, len(markers)))
+    gn, exact = kin.placed(Q).hessians(kin.hessians, kin.hessians.frame_sums(measured, s))
+    jtj = np.einsum("tmkc,tm,tmkd->tcd", J, s, J)
+    np.testing.assert_allclose(gn, jtj, rtol=0, atol=1e-12 * np.abs(jtj).max())
+    fd = _finite_difference_hessian(kin, Q, measured, s)
+    np.testing.assert_allclose(exact, fd, rtol=0, atol=1e-7 * np.abs(fd).max())
+    assert np.abs(exact - jtj).max() > 1e-3 * np.abs(jtj).max()  # the curvature is not nil
+
+
+@pytest.mark.parametrize("name", list(SETUPS))
+def test_newton_and_gauss_newton_steps_reach_the_same_minimum(name: str) -> None:
+    """At accuracy 1e-9, the solves with Newton's steps and with Gauss–Newton's only end
+    within 1e-6 degree (or 1e-8 m) of each other, in fewer iterations with Newton's."""
+    if not SETUPS[name].exists():
+        pytest.skip(f"shared OpenSim data not found at {SETUPS[name]}")
+    setup = read_ik_setup(SETUPS[name])
+    hm = load_osim(setup.model_file, ("All",))
+    table = read_trc(setup.marker_file)
+    used, w, meas = _markers_in_use(read_markers(setup.model_file), table, setup.marker_weights)
+    kin, tasks = MarkerKinematics(hm, used), task_functions(setup, hm)
+    runs = {}
+    for newton in (True, False):
+        problem = Frames(hm, kin, meas, w, tasks, table.times, newton=newton)
+        assert problem.newton is newton
+        runs[newton] = problem.solve_all(problem.q0[problem.free], 1e-9)
+    (X, its, step, _), (X_gn, its_gn, step_gn, _) = runs[True], runs[False]
+    assert step.max() < 1e-9 and step_gn.max() < 1e-9
+    rotational = np.array([hm.coordinates[i].motion_type == "rotational" for i in problem.free])
+    diff = np.abs(X - X_gn).max(axis=0)
+    assert np.all(np.where(rotational, np.degrees(diff) <= 1e-6, diff <= 1e-8)), diff
+    assert its.sum() < 0.8 * its_gn.sum(), (its.sum(), its_gn.sum())

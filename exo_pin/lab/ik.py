@@ -10,7 +10,8 @@ coordinate tasks (``QValue`` goals), with clamped coordinates kept in their rang
 (``restrictQ``), locked coordinates held (``lockQ``) and the coupler constraints enforced
 (``constraint_weight`` = Inf). Here the same problem is solved by Levenberg–Marquardt on the
 free coordinates (:mod:`exo_pin.lab.ik_solver`), with analytic Jacobians of every frame at once
-(:mod:`exo_pin.lab.ik_model`), bounds by projection, couplers by substitution. Starts: every
+(:mod:`exo_pin.lab.ik_model`) and, near the minimum, the exact Hessian
+(:mod:`exo_pin.lab.ik_hessian`), bounds by projection, couplers by substitution. Starts: every
 :data:`~exo_pin.lab.ik_solver.CHAIN`-th frame from the model's default pose (as OpenSim's
 ``assemble`` starts the first frame), then the frames between, level after level, from the
 cubic through their solved neighbours; each frame iterates until its step is below the setup's
@@ -129,8 +130,9 @@ def solve_ik(
         coordinate_tasks: (coordinate, weight, value of time [rad or m]) per IKCoordinateTask.
         time_range: (t0, t1) [s]; frames nearest to each end, as OpenSim picks them.
         accuracy: the setup's accuracy; a frame's solve stops when no coordinate moves by more
-            than ``accuracy`` [rad or m] (Gauss–Newton gains about a digit a step here, so the
-            coordinates are then within ~accuracy/5 of the minimum).
+            than ``accuracy`` [rad or m] (the last steps are Newton's, which gain digits
+            quadratically, so the coordinates are then well within the accuracy of the
+            minimum; Gauss–Newton's alone gain about a digit a step here).
         constraint_weight: must be Inf when the model has coupler constraints.
 
     Raises:

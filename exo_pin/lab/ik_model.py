@@ -7,7 +7,9 @@ the joints are placed for all frames together (:class:`~exo_pin.dynamics.tree_ba
 NumPy over the joints), below that by Pinocchio frame by frame. Each coordinate's dofs form a
 group whose motion (the velocity at the world origin and the angular velocity, per unit rate
 of the coordinate) moves a marker at ``p`` with ``v + ω × p``; :meth:`MarkerKinematics.gradient`
-gives ``Jᵀ (s e)`` from the same motions without forming ``J``. The map is evaluated per
+gives ``Jᵀ (s e)`` from the same motions without forming ``J``, and
+:attr:`MarkerKinematics.hessians` the cost's Hessians (:mod:`exo_pin.lab.ik_hessian`, from the
+placement's joints and motions and the map's second derivatives). The map is evaluated per
 coordinate, not through :meth:`HumanModel.pin_states` (built for whole trajectories, ~1 ms a
 call). The tests compare positions and Jacobians with Pinocchio's, frame by frame.
 """
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 from bisect import bisect_right
 from collections.abc import Callable, Sequence
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -24,25 +27,59 @@ from ..dynamics.tree_batch import TreeBatch
 from ..errors import OsimModelError, ParameterError
 from ..human.osim import HumanModel
 from ..human.osim_functions import Multiplier, OsimFunction, SimmSpline
+from .ik_hessian import FrameSums, MarkerHessians
 from .markers import ModelMarker
 
-__all__ = ["MarkerKinematics", "scalar_function", "vector_function"]
+__all__ = ["MarkerKinematics", "Placement", "scalar_function", "vector_function"]
 
 TREE_FRAMES = 12
 """From this many frames on, the kinematics of all frames at once (NumPy over the joints) is
 faster than Pinocchio frame by frame."""
 
 
-def vector_function(f: OsimFunction) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
-    """``x ↦ (f(x), f'(x))`` over an array, one ``searchsorted`` for a SimmSpline."""
+Orders = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+class Placement(NamedTuple):
+    """:meth:`MarkerKinematics.placed` at T frames.
+
+    Attributes:
+        P: (T, M, 3) marker positions [m].
+        motion: (T, 6, G) each dof group's motion per unit rate of its coordinate (or None).
+        dofs: (T, 6, D) each mapped dof's motion per unit rate of the dof (or None).
+        slopes, bends: (T, D) ``∂q_pin/∂q`` and ``∂²q_pin/∂q²`` of each mapped dof.
+        R, o: (T, K, 3, 3), (T, K, 3) the orientations and origins of the markers' joints.
+    """
+
+    P: np.ndarray
+    motion: np.ndarray | None
+    dofs: np.ndarray | None = None
+    slopes: np.ndarray | None = None
+    bends: np.ndarray | None = None
+    R: np.ndarray | None = None
+    o: np.ndarray | None = None
+
+    def take(self, frames: np.ndarray) -> Placement:
+        """The placement at some of its frames (an index or a mask)."""
+        return Placement(*(None if a is None else a[frames] for a in self))
+
+    def hessians(self, hs: MarkerHessians, sums: FrameSums) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`MarkerHessians.at` here (the placement with motion)."""
+        parts = (self.R, self.o, self.motion, self.dofs, self.slopes, self.bends)
+        assert all(x is not None for x in parts)
+        return hs.at(*parts, sums)  # type: ignore[arg-type]
+
+
+def vector_function(f: OsimFunction) -> Callable[[np.ndarray], Orders]:
+    """``x ↦ (f(x), f'(x), f''(x))`` over an array, one ``searchsorted`` for a SimmSpline."""
     scale = 1.0
     if isinstance(f, Multiplier) and isinstance(f.function, SimmSpline):
         scale, f = f.scale, f.function
     if not isinstance(f, SimmSpline):
         g = f
 
-        def generic(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            return g.value(x), g.d1(x)
+        def generic(x: np.ndarray) -> Orders:
+            return g.value(x), g.d1(x), g.d2(x)
 
         return generic
     xk, yk = np.asarray(f.x, dtype=float), np.asarray(f.y, dtype=float)
@@ -60,45 +97,48 @@ def vector_function(f: OsimFunction) -> Callable[[np.ndarray], tuple[np.ndarray,
         ]
     )
     c0 = np.ascontiguousarray(c0.T) * scale  # (pieces, 4)
-    dc = c0[:, 1:] * [1.0, 2.0, 3.0]  # the derivative's coefficients
+    dc = c0[:, 1:] * [1.0, 2.0, 3.0]  # the derivatives' coefficients
+    ddc = c0[:, 2:] * [2.0, 6.0]
 
-    def spline(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def spline(x: np.ndarray) -> Orders:
         k = np.searchsorted(xk, x, side="right")
         dx = x - x0[k]
-        a, e = c0[k], dc[k]
+        a, e, h = c0[k], dc[k], ddc[k]
         v = a[:, 0] + dx * (a[:, 1] + dx * (a[:, 2] + dx * a[:, 3]))
-        return v, e[:, 0] + dx * (e[:, 1] + dx * e[:, 2])
+        return v, e[:, 0] + dx * (e[:, 1] + dx * e[:, 2]), h[:, 0] + dx * h[:, 1]
 
     return spline
 
 
-def scalar_function(f: OsimFunction) -> Callable[[float], tuple[float, float]]:
-    """``x ↦ (f(x), f'(x))`` for one float, fast for SimmSpline (and a multiple of one)."""
+def scalar_function(f: OsimFunction) -> Callable[[float], tuple[float, float, float]]:
+    """``x ↦ (f(x), f'(x), f''(x))`` for one float, fast for SimmSpline (and a multiple of
+    one)."""
     scale = 1.0
     if isinstance(f, Multiplier) and isinstance(f.function, SimmSpline):
         scale, f = f.scale, f.function
     if not isinstance(f, SimmSpline):
         g = f
 
-        def generic(x: float) -> tuple[float, float]:
+        def generic(x: float) -> tuple[float, float, float]:
             a = np.array([x])
-            return float(g.value(a)[0]), float(g.d1(a)[0])
+            return float(g.value(a)[0]), float(g.d1(a)[0]), float(g.d2(a)[0])
 
         return generic
     xk, yk = list(f.x), list(f.y)
     b, c, d = (arr.tolist() for arr in (f.b, f.c, f.d))
     n = len(xk)
 
-    def spline(x: float) -> tuple[float, float]:
+    def spline(x: float) -> tuple[float, float, float]:
         # SimmSpline::calcValue/calcDerivative: straight lines beyond the end knots
         if x < xk[0]:
-            return scale * (yk[0] + (x - xk[0]) * b[0]), scale * b[0]
+            return scale * (yk[0] + (x - xk[0]) * b[0]), scale * b[0], 0.0
         if x > xk[-1]:
-            return scale * (yk[-1] + (x - xk[-1]) * b[-1]), scale * b[-1]
+            return scale * (yk[-1] + (x - xk[-1]) * b[-1]), scale * b[-1], 0.0
         k = min(max(bisect_right(xk, x) - 1, 0), n - 2)
         dx = x - xk[k]
         v = yk[k] + dx * (b[k] + dx * (c[k] + dx * d[k]))
-        return scale * v, scale * (b[k] + dx * (2.0 * c[k] + 3.0 * dx * d[k]))
+        d1 = b[k] + dx * (2.0 * c[k] + 3.0 * dx * d[k])
+        return scale * v, scale * d1, scale * (2.0 * c[k] + 6.0 * dx * d[k])
 
     return spline
 
@@ -165,8 +205,24 @@ class MarkerKinematics:
         self._coords = np.unique(gcoord)  # the coordinates that move some dof
         self._cstarts = np.searchsorted(gcoord, self._coords)  # their first group
         self._plain = bool(np.array_equal(gcoord, np.arange(self.n)))  # a group a coordinate
+        # the Hessians: which dof supports which (a dof of joint j supports those of the joints
+        # j supports), which follow a function of their coordinate
+        joint_of = {m.joints[j].idx_v: j for j in range(1, m.njoints) if m.joints[j].nv == 1}
+        jd = [joint_of.get(int(d), -1) for d in self._dofs]
+        self.hessians: MarkerHessians | None = None
+        """The Hessians of the markers' cost (None: Gauss–Newton's ``JᵀJ`` from :meth:`batch`
+        only)."""
+        if -1 not in jd and len(markers):
+            before = np.array([[a in m.supports[b] for b in jd] for a in jd], dtype=bool)
+            curved = np.array([not s.identity for s in maps], dtype=bool)
+            turning = np.array([not m.joints[j].shortname().startswith("JointModelP") for j in jd])
+            hs = MarkerHessians(
+                self._slot, in_joint, self._gmask, self._starts, before, gcoord, self.n, curved,
+                turning,
+            )  # fmt: skip
+            self.hessians = hs if hs.known else None
 
-    def placed(self, Q: np.ndarray, motion: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+    def placed(self, Q: np.ndarray, motion: bool = True) -> Placement:
         """Marker positions (T, M, 3) and, if ``motion``, each dof group's motion (T, 6, G):
         the velocity of the point at the world origin and the angular velocity per unit
         rate of its coordinate (the group's dofs' motions times their slopes, summed)."""
@@ -175,13 +231,14 @@ class MarkerKinematics:
         QP = np.tile(self._qp, (T, 1))
         QP[:, self._id_iq] = Q[:, self._id_c]
         slopes = np.ones((T, self.model.nv))  # ∂q_pin/∂q of each Pinocchio dof
+        bends = np.zeros((T, self.model.nv))  # ∂²q_pin/∂q²
         if T <= 4:  # a frame or a few: the scalar functions are faster
             for t in range(T):
                 for iq, iv, c, f in self._funcs:
-                    QP[t, iq], slopes[t, iv] = f(float(Q[t, c]))
+                    QP[t, iq], slopes[t, iv], bends[t, iv] = f(float(Q[t, c]))
         else:
             for iq, iv, c, fv in self._funcs_vec:
-                QP[:, iq], slopes[:, iv] = fv(Q[:, c])
+                QP[:, iq], slopes[:, iv], bends[:, iv] = fv(Q[:, c])
         if self.tree is not None and T >= TREE_FRAMES:
             R, o, dof_motion = self._tree_poses(QP, motion)
         else:
@@ -191,9 +248,11 @@ class MarkerKinematics:
         P += Rs[..., 1] * loc[:, None, 1]
         P += Rs[..., 2] * loc[:, None, 2]
         if dof_motion is None:
-            return P, None
+            return Placement(P, None)
         d = self._dofs
-        return P, np.add.reduceat(dof_motion[:, :, d] * slopes[:, None, d], self._starts, axis=2)
+        dofs = dof_motion[:, :, d]
+        Vg = np.add.reduceat(dofs * slopes[:, None, d], self._starts, axis=2)
+        return Placement(P, Vg, dofs, slopes[:, d], bends[:, d], R, o)
 
     def batch(
         self,
@@ -201,7 +260,7 @@ class MarkerKinematics:
         jacobians: bool = True,
         columns: np.ndarray | None = None,
         scale: np.ndarray | None = None,
-        placed: tuple[np.ndarray, np.ndarray | None] | None = None,
+        placed: Placement | None = None,
     ) -> tuple[np.ndarray, np.ndarray | None]:
         """Over T frames: marker positions (T, M, 3) [m] and ``∂p/∂q`` (T, M, 3, n) (or None).
 
@@ -212,7 +271,7 @@ class MarkerKinematics:
             scale: (T, M) factors of each marker's rows of ``∂p/∂q`` (e.g. √weight).
             placed: :meth:`placed` at Q, when known.
         """
-        P, Vg = self.placed(Q, jacobians) if placed is None else placed
+        P, Vg = (self.placed(Q, jacobians) if placed is None else placed)[:2]
         if Vg is None:
             return P, None
         T = len(P)
@@ -241,7 +300,7 @@ class MarkerKinematics:
         measured: np.ndarray,
         s: np.ndarray,
         columns: np.ndarray,
-        placed: tuple[np.ndarray, np.ndarray | None] | None = None,
+        placed: Placement | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Half the weighted squared errors ``½ Σ sᵢ ‖pᵢ(q) − mᵢ‖²`` (T,) and their gradient
         over the coordinates ``columns`` (T, C), without the Jacobian: each coordinate's
@@ -252,7 +311,7 @@ class MarkerKinematics:
             Q: (T, n) coordinates [rad or m]; measured: (T, M, 3) [m]; s: (T, M) weights.
             placed: :meth:`placed` at Q, when known.
         """
-        P, Vg = self.placed(Q) if placed is None else placed
+        P, Vg = (self.placed(Q) if placed is None else placed)[:2]
         assert Vg is not None
         e = P - measured
         f = s[:, :, None] * e

@@ -4,9 +4,13 @@ For frames ``t`` the unknowns are the free coordinates ``x_t`` (neither locked n
 dependent of a coupler); the residuals are the seen markers' errors scaled by
 ``sqrt(wᵢ / Σ_seen w)`` and the coordinate tasks' ``sqrt(wⱼ) (qⱼ − vⱼ(t))``, so that half the
 squared norm is OpenSim's assembler goal. :class:`Frames` runs Levenberg–Marquardt on every
-frame of a set together (one batched kinematics evaluation per iteration, the normal equations
-``JᵀJ``, ``Jᵀr`` formed per frame), clamped coordinates held in their range by projection,
-each frame stopping when its step is below the accuracy.
+frame of a set together (one batched kinematics evaluation per iteration, the gradient ``Jᵀr``
+and the matrix of the step formed per frame), clamped coordinates held in their range by
+projection, each frame stopping when its step is below the accuracy. The matrix is
+Gauss–Newton's ``JᵀJ`` far from the minimum and the exact Hessian (``JᵀJ`` plus the residuals'
+curvature, :mod:`exo_pin.lab.ik_hessian`) once a frame's steps are below :data:`NEWTON` or it
+starts next to solved frames (:data:`NEAR`): Newton's steps gain digits quadratically where
+Gauss–Newton's gain about one a step on these residuals (markers a centimetre off).
 
 :meth:`Frames.solve_all` orders the frames so that most start next to solved ones: first
 every :data:`CHAIN`-th frame, together, from the model's default pose (as OpenSim's tool
@@ -27,9 +31,26 @@ import numpy as np
 from ..human.osim import HumanModel
 from .ik_model import MarkerKinematics
 
-__all__ = ["CHAIN", "CHORD", "LEVELS", "MAX_ITERATIONS", "SETTLED", "Frames", "between"]
+__all__ = [
+    "CHAIN",
+    "CHORD",
+    "LEVELS",
+    "MAX_ITERATIONS",
+    "NEAR",
+    "NEWTON",
+    "SETTLED",
+    "Frames",
+    "between",
+]
 
 MAX_ITERATIONS = 100
+NEWTON = 0.1
+"""A frame takes Newton's steps (the exact Hessian, where positive definite) once a step of its
+solve is below this [rad or m]; farther, Gauss–Newton's (``JᵀJ``), which the residuals'
+curvature would mislead."""
+NEAR = 4
+"""Frames that start between solved frames at most this many frames apart take Newton's steps
+from the start."""
 CHORD = 1e-2
 """A frame whose last step is below this [rad or m] keeps its ``JᵀJ`` and updates only the
 gradient ``Jᵀr`` (the minimum is where the gradient vanishes; the curvature barely changes
@@ -43,6 +64,21 @@ SETTLED = 3e-3
 ones not yet at the accuracy go on in the next level's batch, from where they are."""
 
 
+def _definite(N: np.ndarray) -> np.ndarray:
+    """Whether each of the matrices N (F, nf, nf) is positive definite."""
+    try:
+        np.linalg.cholesky(N)
+        return np.ones(len(N), dtype=bool)
+    except np.linalg.LinAlgError:
+        out = np.ones(len(N), dtype=bool)
+        for k in range(len(N)):
+            try:
+                np.linalg.cholesky(N[k])
+            except np.linalg.LinAlgError:
+                out[k] = False
+        return out
+
+
 class Frames:
     """The IK problem of T frames.
 
@@ -53,6 +89,7 @@ class Frames:
         weights: (M,) the markers' weights.
         tasks: (coordinate, weight, value of time) per coordinate task.
         times: (T,) the frames' times [s].
+        newton: take Newton's steps where they apply (False: Gauss–Newton's only).
     """
 
     def __init__(
@@ -63,6 +100,7 @@ class Frames:
         weights: np.ndarray,
         tasks: Sequence[tuple[str, float, Callable[[np.ndarray], np.ndarray]]],
         times: np.ndarray,
+        newton: bool = True,
     ) -> None:
         coords = hm.coordinates
         self.hm, self.kin, self.n = hm, kin, hm.n
@@ -92,6 +130,10 @@ class Frames:
                 rows[k, where[i]] = self.task_sqrt_w[k]
         self.task_rows = rows
         self.task_H = rows.T @ rows
+        hs = kin.hessians if newton else None
+        self.newton = hs is not None
+        """Whether Newton steps (the exact Hessian) are taken, else Gauss–Newton ones."""
+        self.sums = hs.frame_sums(self.measured, self.weight) if hs is not None else None
         self.task_value = (
             np.column_stack([f(times) for _, _, f in active])
             if active
@@ -123,35 +165,65 @@ class Frames:
         return r, P
 
     def linearise(
-        self, X: np.ndarray, idx: np.ndarray, full: np.ndarray | None = None
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        self,
+        X: np.ndarray,
+        idx: np.ndarray,
+        full: np.ndarray | None = None,
+        exact: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Frames ``idx`` at free coordinates X (F, nf): half the squared residuals (F,),
-        ``Jᵀr`` (F, nf) and, for the frames ``full`` (a mask; all when None), ``JᵀJ``."""
+        ``Jᵀr`` (F, nf) and, for the frames ``full`` (a mask; all when None), ``JᵀJ`` and,
+        if ``exact`` (and the model allows, :attr:`newton`), the exact Hessian (``JᵀJ`` plus
+        the residuals' curvature, :class:`~exo_pin.lab.ik_hessian.MarkerHessians`; else
+        ``JᵀJ`` again)."""
         Q, S = self.expand(X)
         placed = self.kin.placed(Q)
         cost, g = self.kin.gradient(Q, self.measured[idx], self.weight[idx], self.columns, placed)
         full = np.ones(len(idx), dtype=bool) if full is None else full
         nc = len(self.columns)
-        H = np.zeros((0, nc, nc))
-        if full.any():
-            P, Vg = placed
-            assert Vg is not None
-            sub = (P, Vg) if full.all() else (P[full], Vg[full])
+        H = N = np.zeros((0, nc, nc))
+        exact = exact and self.sums is not None and bool(full.any())
+        sub = placed if full.all() else placed.take(full)
+        if exact:
+            assert self.sums is not None and self.kin.hessians is not None
+            H, N = sub.hessians(self.kin.hessians, self.sums.take(idx[full]))
+            if S is None:
+                c = self.columns
+                H, N = H[:, c][:, :, c], N[:, c][:, :, c]
+        elif full.any():
             sw = self.sw[idx[full]]
             J = self.kin.batch(Q[full], columns=self.columns, scale=sw, placed=sub)[1]
             assert J is not None
             J = J.reshape(len(J), -1, nc)
-            H = J.transpose(0, 2, 1) @ J
+            H = N = J.transpose(0, 2, 1) @ J
         if self.task_sqrt_w.size:
             r_tasks = self.task_sqrt_w * (Q[:, self.task_index] - self.task_value[idx])
-            H = H + self.task_H
+            H, N = H + self.task_H, N + self.task_H
             g = g + r_tasks @ self.task_rows
             cost = cost + 0.5 * np.sum(r_tasks**2, axis=1)
         if S is not None:
             Sf = S[full]
             H = Sf.transpose(0, 2, 1) @ H @ Sf
+            if exact:
+                N = Sf.transpose(0, 2, 1) @ N @ Sf + self._coupled_curvature(Q[full], Sf, g[full])
+            else:
+                N = H
             g = (S.transpose(0, 2, 1) @ g[:, :, None])[:, :, 0]
-        return cost, g, H
+        return cost, g, H, N
+
+    def _coupled_curvature(self, Q: np.ndarray, S: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """``Σᵢ gᵢ ∂²qᵢ/∂x∂x`` (F, nf, nf) over the couplers' dependent coordinates, g (F, n) the
+        gradient over all coordinates, S = ∂q/∂x (F, n, nf)."""
+        out = np.zeros((len(Q), S.shape[2], S.shape[2]))
+        bend: dict[int, np.ndarray] = {}  # ∂²qᵢ/∂x∂x of the dependent ones
+        for i, j, c in self.dependent:
+            d1, d2 = c.scale * c.function.d1(Q[:, j]), c.scale * c.function.d2(Q[:, j])
+            b = d2[:, None, None] * S[:, j, :, None] * S[:, j, None, :]
+            if j in bend:
+                b = b + d1[:, None, None] * bend[j]
+            bend[i] = b
+            out += g[:, i, None, None] * b
+        return out
 
     def solve(
         self,
@@ -160,10 +232,12 @@ class Frames:
         tol: float,
         max_iterations: int = MAX_ITERATIONS,
         settled: float = 0.0,
+        near: bool = False,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Levenberg–Marquardt on frames ``idx`` from X (F, nf), all frames together, until
         every frame's step is below ``tol`` (or, with ``settled``, until every last step is
-        below ``settled``: the frames not yet below ``tol`` are then left where they are).
+        below ``settled``: the frames not yet below ``tol`` are then left where they are);
+        ``near``: the starts are close to the minima (Newton's steps from the first).
 
         Returns:
             (X, iterations (F,), last step (F,), JᵀJ (F, nf, nf) at the solution's last
@@ -172,10 +246,11 @@ class Frames:
         bounded = self.bounded
         X = np.clip(X, self.lo, self.hi) if bounded else X.copy()
         F, nf = X.shape
-        cost, g_all, H_all = self.linearise(X, idx)
+        cost, g_all, H_all, N_all = self.linearise(X, idx, exact=near)
         mu = np.full(F, 1e-8)
         its = np.zeros(F, dtype=int)
         last = np.full(F, np.inf)
+        close = np.full(F, near and self.newton)  # Newton's steps (else Gauss–Newton's)
         todo = np.arange(F)
         eye = np.eye(nf)
         for _ in range(max_iterations):
@@ -183,6 +258,11 @@ class Frames:
                 break
             its[todo] += 1
             H, g, x = H_all[todo], g_all[todo], X[todo]
+            newton = np.nonzero(close[todo])[0]
+            if newton.size:  # Newton's step where its matrix is positive definite
+                N = N_all[todo[newton]]
+                ok = _definite(N)
+                H[newton[ok]] = N[ok]
             held = ((x <= self.lo) & (g > 0)) | ((x >= self.hi) & (g < 0)) if bounded else None
             if held is not None and held.any():  # held by a bound
                 keep = (~held).astype(float)
@@ -194,21 +274,24 @@ class Frames:
             x_new = np.clip(x + step, self.lo, self.hi) if bounded else x + step
             dx = np.max(np.abs(x_new - x), axis=1, initial=0.0)
             last[todo] = dx
+            close[todo] |= self.newton & (dx < NEWTON)
             done = dx < tol  # converged: the step is below the accuracy, take it
             X[todo[done]] = x_new[done]
             go = todo[~done]
             if not go.size:
                 break
             x_go = x_new[~done]
-            far = dx[~done] >= CHORD  # the others keep JᵀJ as at their last full update
-            c_new, g_new, H_far = self.linearise(x_go, idx[go], far)
-            H_new = H_all[go]
-            H_new[far] = H_far
+            far = dx[~done] >= CHORD  # the others keep their matrices from the last full update
+            exact = bool(np.any(dx[~done][far] < NEWTON))
+            c_new, g_new, H_far, N_far = self.linearise(x_go, idx[go], far, exact)
+            H_new, N_new = H_all[go], N_all[go]
+            H_new[far], N_new[far] = H_far, N_far
             better = c_new <= cost[go]
             up = go[better]
-            X[up], H_all[up], g_all[up], cost[up] = (
+            X[up], H_all[up], N_all[up], g_all[up], cost[up] = (
                 x_go[better],
                 H_new[better],
+                N_new[better],
                 g_new[better],
                 c_new[better],
             )
@@ -236,11 +319,11 @@ class Frames:
         H = np.zeros((T, nf, nf))
         started = np.zeros(T, dtype=bool)
 
-        def run(idx: np.ndarray, start: np.ndarray, final: bool) -> None:
+        def run(idx: np.ndarray, start: np.ndarray, final: bool, near: bool) -> None:
             going = np.nonzero(started & (steps >= tol))[0]  # left settled by the last level
             idx, start = np.concatenate([idx, going]), np.concatenate([start, X[going]])
             X[idx], n, steps[idx], H[idx] = self.solve(
-                start, idx, tol, settled=0.0 if final else settled
+                start, idx, tol, settled=0.0 if final else settled, near=near
             )
             its[idx] += n
             started[idx] = True
@@ -248,10 +331,13 @@ class Frames:
         frame = np.arange(T)
         coarse = frame[::chain]
         strides = [s for s in (*levels, 1) if np.any((frame % s == 0) & (frame % chain != 0))]
-        run(coarse, np.repeat(x0[None], len(coarse), axis=0), not strides)
+        run(coarse, np.repeat(x0[None], len(coarse), axis=0), not strides, False)
+        spacing = chain
         for k, stride in enumerate(strides):  # each level brings new frames
             idx = np.nonzero(~started & (frame % stride == 0))[0]
-            run(idx, between(X, np.nonzero(started)[0], idx), k == len(strides) - 1)
+            start = between(X, np.nonzero(started)[0], idx)
+            run(idx, start, k == len(strides) - 1, spacing <= NEAR)
+            spacing = stride
         return X, its, steps, H
 
 

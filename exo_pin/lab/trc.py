@@ -132,15 +132,16 @@ def read_trc(path: str | Path) -> MarkerTable:
 
 
 def _fast_rows(lines: list[str], width: int) -> np.ndarray | None:
-    """Every data row as numbers in one pass, when no cell is empty (else None)."""
+    """Every data row as numbers in one pass (NumPy's C reader), when no cell is empty and
+    every cell is a number (else None: :func:`_slow_rows` names what is wrong)."""
     rows = [line.rstrip("\r\n").rstrip("\t") for line in lines if line.strip()]
     if not rows or any(r.count("\t") != width - 1 or "\t\t" in r for r in rows):
         return None
     try:
-        table = np.array("\t".join(rows).split(), dtype=float)
+        table = np.loadtxt(rows, delimiter="\t", ndmin=2, comments=None)
     except ValueError:
         return None
-    return table.reshape(len(rows), width) if table.size == len(rows) * width else None
+    return table if table.shape == (len(rows), width) else None
 
 
 def _slow_rows(path: Path, lines: list[str], names: list[str], width: int) -> np.ndarray:
