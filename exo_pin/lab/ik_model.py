@@ -189,11 +189,13 @@ class MarkerKinematics:
         self._funcs = [(s.iq, s.iv, s.coordinate, scalar_function(s.function)) for s in coupled]
         self._funcs_vec = [(s.iq, s.iv, s.coordinate, vector_function(s.function)) for s in coupled]
         # the dofs' groups: one coordinate's dofs that move the same markers (a joint's chain)
-        moves = np.zeros((len(markers), m.nv), dtype=bool)  # dof v moves marker k
-        for k, j in enumerate(joint):
-            for s in m.supports[int(j)][1:]:
-                jm = m.joints[s]
-                moves[k, jm.idx_v : jm.idx_v + jm.nv] = True
+        supports = [list(m.supports[j]) for j in range(m.njoints)]  # read once from Pinocchio
+        moved = np.zeros((m.njoints, m.nv), dtype=bool)  # dof v moves what joint j carries
+        for j in range(1, m.njoints):
+            for sj in supports[j][1:]:
+                jm = m.joints[sj]
+                moved[j, jm.idx_v : jm.idx_v + jm.nv] = True
+        moves = moved[joint]  # dof v moves marker k
         keys = sorted({(s.coordinate, moves[:, s.iv].tobytes()) for s in hm.scalar_maps})
         group = {key: g for g, key in enumerate(keys)}
         maps = sorted(hm.scalar_maps, key=lambda s: group[(s.coordinate, moves[:, s.iv].tobytes())])
@@ -213,7 +215,7 @@ class MarkerKinematics:
         """The Hessians of the markers' cost (None: Gauss–Newton's ``JᵀJ`` from :meth:`batch`
         only)."""
         if -1 not in jd and len(markers):
-            before = np.array([[a in m.supports[b] for b in jd] for a in jd], dtype=bool)
+            before = np.array([[a in supports[b] for b in jd] for a in jd], dtype=bool)
             curved = np.array([not s.identity for s in maps], dtype=bool)
             turning = np.array([not m.joints[j].shortname().startswith("JointModelP") for j in jd])
             hs = MarkerHessians(
