@@ -55,9 +55,9 @@ CHORD = 1e-2
 """A frame whose last step is below this [rad or m] keeps its ``JᵀJ`` and updates only the
 gradient ``Jᵀr`` (the minimum is where the gradient vanishes; the curvature barely changes
 over such steps)."""
-CHAIN = 16
+CHAIN = 8
 """Frames between the ones solved first (from the default pose)."""
-LEVELS = (4,)
+LEVELS = (2,)
 """The strides of the levels of frames solved together after them (then every frame)."""
 SETTLED = 3e-3
 """A level's frames start the next level's when every last step is below this [rad or m]: the
