@@ -32,14 +32,13 @@ __all__ = ["FrameSums", "MarkerHessians"]
 
 
 class FrameSums(NamedTuple):
-    """Per frame and body (T, K, ...): ``Σ s``, ``Σ s l``, ``Σ s l lᵀ``, ``Σ s m``,
-    ``Σ s l mᵀ`` over the body's markers (``l`` in the body's joint frame, ``m`` measured)."""
+    """Per frame and body (T, K, ...) over the body's markers (``l`` in the body's joint
+    frame, ``m`` measured): ``W = Σ s``, ``local = [Σ s l lᵀ | Σ s l mᵀ | Σ s l]`` (T, K, 3, 7)
+    and ``sm = Σ s m``."""
 
     W: np.ndarray
-    a: np.ndarray
-    Sl: np.ndarray
+    local: np.ndarray
     sm: np.ndarray
-    X: np.ndarray
 
     def take(self, idx: np.ndarray) -> FrameSums:
         return FrameSums(*(x[idx] for x in self))
@@ -116,15 +115,15 @@ class MarkerHessians:
         T, B = len(s), self.onehot
         K = B.shape[1]
         sm = s[:, :, None] * measured  # (T, M, 3)
-        return FrameSums(
-            s @ B,
+        local = np.empty((T, K, 3, 7))
+        local[..., :3] = (s @ self._ll).reshape(T, 9, K).transpose(0, 2, 1).reshape(T, K, 3, 3)
+        local[..., 3:6] = (self._lb @ sm).reshape(T, K, 3, 3)
+        local[..., 6] = (
             (s @ (self.location[:, :, None] * B[:, None, :]).reshape(-1, 3 * K))
             .reshape(T, 3, K)
-            .transpose(0, 2, 1),
-            (s @ self._ll).reshape(T, 9, K).transpose(0, 2, 1).reshape(T, K, 3, 3),
-            (sm.transpose(0, 2, 1) @ B).transpose(0, 2, 1),
-            (self._lb @ sm).reshape(T, K, 3, 3),
+            .transpose(0, 2, 1)
         )
+        return FrameSums(s @ B, local, (sm.transpose(0, 2, 1) @ B).transpose(0, 2, 1))
 
     def at(
         self,
@@ -145,9 +144,10 @@ class MarkerHessians:
             sums: :meth:`frame_sums` at the same frames.
         """
         F = len(R)
-        W, a, Sl, sm, X = sums
+        W, local, sm = sums
         # per body: W, c = Σ s p, F = Σ f, S = Σ s p pᵀ, M = Σ p fᵀ (p = o + R l)
-        Ra = (R @ a[..., None])[..., 0]
+        rotated = R @ local  # R Σ s l lᵀ, R Σ s l mᵀ, R Σ s l
+        Ra = rotated[..., 6]
         body = np.empty((F, R.shape[1], 25))
         body[..., 0] = W
         c = body[..., 1:4]
@@ -155,12 +155,12 @@ class MarkerHessians:
         c += Ra
         np.subtract(c, sm, out=body[..., 4:7])
         S = body[..., 7:16].reshape(F, -1, 3, 3)
-        np.matmul(R @ Sl, R.transpose(0, 1, 3, 2), out=S)
+        np.matmul(rotated[..., :3], R.transpose(0, 1, 3, 2), out=S)
         oc = o[..., :, None] * (Ra + 0.5 * W[..., None] * o)[..., None, :]
         S += oc
         S += oc.transpose(0, 1, 3, 2)
         np.subtract(S, o[..., :, None] * sm[..., None, :], out=body[..., 16:25].reshape(S.shape))
-        body[..., 16:25] -= (R @ X).reshape(F, -1, 9)
+        body[..., 16:25].reshape(S.shape)[...] -= rotated[..., 3:6]
         sums_g = body.transpose(0, 2, 1) @ self.bmask  # (F, 25, G)
         W, c, Fg = sums_g[:, 0], sums_g[:, 1:4], sums_g[:, 4:7]
         SM = sums_g[:, 7:25].reshape(F, 6, 3, -1)  # S's rows, then M's
@@ -181,18 +181,23 @@ class MarkerHessians:
         wrench[:, 4] = M[:, 2, 0] - M[:, 0, 2]
         wrench[:, 5] = M[:, 0, 1] - M[:, 1, 0]
         K = _symmetric(K)
+        diag = np.zeros((F, K.shape[1]))
         if self.pair_d.size:  # the order of a group's dofs: the wrench on the twists' bracket
             d, e = self.pair_d, self.pair_e
-            bracket = np.empty((F, 6, len(d)))
-            bracket[:, :3] = _cross(dofs[:, 3:, d], dofs[:, :3, e])
-            bracket[:, :3] -= _cross(dofs[:, 3:, e], dofs[:, :3, d])
-            bracket[:, 3:] = _cross(dofs[:, 3:, d], dofs[:, 3:, e])
-            term = (bracket * wrench[:, :, self.pair_g]).sum(axis=1) * slopes[:, d] * slopes[:, e]
-            K += (term @ self.pair_to_group)[:, :, None] * np.eye(K.shape[1])
+            P = len(d)
+            w_d, w_e = dofs[:, 3:, d], dofs[:, 3:, e]
+            a = np.concatenate([w_d, w_e, w_d], axis=2)
+            b = np.concatenate([dofs[:, :3, e], dofs[:, :3, d], w_e], axis=2)
+            c = _cross(a, b)  # ω_d × v_e, ω_e × v_d, ω_d × ω_e
+            Wp = wrench[:, :, self.pair_g]
+            term = np.einsum("tap,tap->tp", c[:, :, :P] - c[:, :, P : 2 * P], Wp[:, :3])
+            term += np.einsum("tap,tap->tp", c[:, :, 2 * P :], Wp[:, 3:])
+            diag += (term * slopes[:, d] * slopes[:, e]) @ self.pair_to_group
         if self.bend_d.size:  # φ'' times the dof's gradient
             d = self.bend_d
-            grad = (dofs[:, :, d] * wrench[:, :, self.bend_g]).sum(axis=1)
-            K += ((bends[:, d] * grad) @ self.bend_to_group)[:, :, None] * np.eye(K.shape[1])
+            grad = np.einsum("tap,tap->tp", dofs[:, :, d], wrench[:, :, self.bend_g])
+            diag += (bends[:, d] * grad) @ self.bend_to_group
+        K[:, np.arange(K.shape[1]), np.arange(K.shape[1])] += diag
         K += H
         if self.plain:
             return H, K
