@@ -202,6 +202,14 @@ def _check_rank(
     free = [c for c, m in zip(problem.free, moved, strict=True) if m]
     scale = np.sqrt(np.maximum(np.diagonal(H, axis1=1, axis2=2), 1e-300))
     Hs = H / (scale[:, :, None] * scale[:, None, :])
+    # unit diagonal: every eigenvalue is at most the size; a Cholesky factor of Hs less that
+    # many tolerances shows every frame determined without the eigenvalues
+    shift = RANK_TOLERANCE * Hs.shape[1] * np.eye(Hs.shape[1])
+    try:
+        np.linalg.cholesky(Hs - shift)
+        return held
+    except np.linalg.LinAlgError:
+        pass
     vals = np.linalg.eigvalsh(Hs)
     bad = np.nonzero(vals[:, 0] <= RANK_TOLERANCE * vals[:, -1])[0]
     if not bad.size:
