@@ -203,6 +203,7 @@ class MarkerKinematics:
         gof = [group[(s.coordinate, moves[:, s.iv].tobytes())] for s in maps]
         self._starts = np.searchsorted(gof, np.arange(len(keys)))  # each group's first dof
         self._gmask = np.array([moves[:, maps[s].iv] for s in self._starts]).T.astype(float)
+        self._dof_group = np.eye(len(keys))[gof]  # (D, G): each dof's group
         gcoord = np.array([c for c, _ in keys], dtype=int)
         self._coords = np.unique(gcoord)  # the coordinates that move some dof
         self._cstarts = np.searchsorted(gcoord, self._coords)  # their first group
@@ -253,7 +254,7 @@ class MarkerKinematics:
             return Placement(P, None)
         d = self._dofs
         dofs = dof_motion[:, :, d]
-        Vg = np.add.reduceat(dofs * slopes[:, None, d], self._starts, axis=2)
+        Vg = (dofs * slopes[:, None, d]) @ self._dof_group
         return Placement(P, Vg, dofs, slopes[:, d], bends[:, d], R, o)
 
     def batch(
