@@ -178,7 +178,7 @@ class MarkerKinematics:
         self._slot = np.searchsorted(self._joints, joint)  # each marker's joint in _joints
         self._in_joint = in_joint
         try:
-            self.tree: TreeBatch | None = TreeBatch(m)
+            self.tree: TreeBatch | None = TreeBatch.of(m)  # built once per model
         except ParameterError:  # a joint of more than one dof: Pinocchio frame by frame
             self.tree = None
         self._qp = pin.neutral(m)
