@@ -183,14 +183,15 @@ class Frames:
         nc = len(self.columns)
         H = N = np.zeros((0, nc, nc))
         exact = exact and self.sums is not None and bool(full.any())
-        sub = placed if full.all() else placed.take(full)
         if exact:
+            sub = placed if full.all() else placed.take(full)
             assert self.sums is not None and self.kin.hessians is not None
             H, N = sub.hessians(self.kin.hessians, self.sums.take(idx[full]))
-            if S is None:
+            if S is None and len(self.columns) < self.n:  # the free coordinates' block
                 c = self.columns
                 H, N = H[:, c][:, :, c], N[:, c][:, :, c]
         elif full.any():
+            sub = placed if full.all() else placed.take(full)
             sw = self.sw[idx[full]]
             J = self.kin.batch(Q[full], columns=self.columns, scale=sw, placed=sub)[1]
             assert J is not None
