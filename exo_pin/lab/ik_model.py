@@ -10,14 +10,14 @@ of the coordinate) moves a marker at ``p`` with ``v + ω × p``; :meth:`MarkerKi
 gives ``Jᵀ (s e)`` from the same motions without forming ``J``, and
 :attr:`MarkerKinematics.hessians` the cost's Hessians (:mod:`exo_pin.lab.ik_hessian`, from the
 placement's joints and motions and the map's second derivatives). The map is evaluated per
-coordinate, not through :meth:`HumanModel.pin_states` (built for whole trajectories, ~1 ms a
-call). The tests compare positions and Jacobians with Pinocchio's, frame by frame.
+coordinate (:mod:`exo_pin.lab.ik_functions`; equal splines of two coordinates at once), not
+through :meth:`HumanModel.pin_states` (built for whole trajectories, ~1 ms a call). The tests
+compare positions and Jacobians with Pinocchio's, frame by frame.
 """
 
 from __future__ import annotations
 
-from bisect import bisect_right
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -26,18 +26,15 @@ import pinocchio as pin
 from ..dynamics.tree_batch import TreeBatch
 from ..errors import OsimModelError, ParameterError
 from ..human.osim import HumanModel
-from ..human.osim_functions import Multiplier, OsimFunction, SimmSpline
+from .ik_functions import function_key, scalar_function, vector_function
 from .ik_hessian import FrameSums, MarkerHessians
 from .markers import ModelMarker
 
-__all__ = ["MarkerKinematics", "Placement", "scalar_function", "vector_function"]
+__all__ = ["MarkerKinematics", "Placement"]
 
 TREE_FRAMES = 12
 """From this many frames on, the kinematics of all frames at once (NumPy over the joints) is
 faster than Pinocchio frame by frame."""
-
-
-Orders = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 class Placement(NamedTuple):
@@ -68,79 +65,6 @@ class Placement(NamedTuple):
         parts = (self.R, self.o, self.motion, self.dofs, self.slopes, self.bends)
         assert all(x is not None for x in parts)
         return hs.at(*parts, sums)  # type: ignore[arg-type]
-
-
-def vector_function(f: OsimFunction) -> Callable[[np.ndarray], Orders]:
-    """``x ↦ (f(x), f'(x), f''(x))`` over an array, one ``searchsorted`` for a SimmSpline."""
-    scale = 1.0
-    if isinstance(f, Multiplier) and isinstance(f.function, SimmSpline):
-        scale, f = f.scale, f.function
-    if not isinstance(f, SimmSpline):
-        g = f
-
-        def generic(x: np.ndarray) -> Orders:
-            return g.value(x), g.d1(x), g.d2(x)
-
-        return generic
-    xk, yk = np.asarray(f.x, dtype=float), np.asarray(f.y, dtype=float)
-    b, c, d = (np.asarray(a, dtype=float) for a in (f.b, f.c, f.d))
-    # pieces by searchsorted(xk, x, "right"): 0 the line before the first knot, k the cubic
-    # from knot k - 1, len(xk) the line beyond the last (SimmSpline::calcValue)
-    zero = np.zeros(1)
-    x0 = np.concatenate([xk[:1], xk[:-1], xk[-1:]])
-    c0 = np.stack(
-        [
-            np.concatenate([yk[:1], yk[:-1], yk[-1:]]),
-            np.concatenate([b[:1], b[:-1], b[-1:]]),
-            np.concatenate([zero, c[:-1], zero]),
-            np.concatenate([zero, d[:-1], zero]),
-        ]
-    )
-    c0 = np.ascontiguousarray(c0.T) * scale  # (pieces, 4)
-    dc = c0[:, 1:] * [1.0, 2.0, 3.0]  # the derivatives' coefficients
-    ddc = c0[:, 2:] * [2.0, 6.0]
-
-    def spline(x: np.ndarray) -> Orders:
-        k = np.searchsorted(xk, x, side="right")
-        dx = x - x0[k]
-        a, e, h = c0[k], dc[k], ddc[k]
-        v = a[:, 0] + dx * (a[:, 1] + dx * (a[:, 2] + dx * a[:, 3]))
-        return v, e[:, 0] + dx * (e[:, 1] + dx * e[:, 2]), h[:, 0] + dx * h[:, 1]
-
-    return spline
-
-
-def scalar_function(f: OsimFunction) -> Callable[[float], tuple[float, float, float]]:
-    """``x ↦ (f(x), f'(x), f''(x))`` for one float, fast for SimmSpline (and a multiple of
-    one)."""
-    scale = 1.0
-    if isinstance(f, Multiplier) and isinstance(f.function, SimmSpline):
-        scale, f = f.scale, f.function
-    if not isinstance(f, SimmSpline):
-        g = f
-
-        def generic(x: float) -> tuple[float, float, float]:
-            a = np.array([x])
-            return float(g.value(a)[0]), float(g.d1(a)[0]), float(g.d2(a)[0])
-
-        return generic
-    xk, yk = list(f.x), list(f.y)
-    b, c, d = (arr.tolist() for arr in (f.b, f.c, f.d))
-    n = len(xk)
-
-    def spline(x: float) -> tuple[float, float, float]:
-        # SimmSpline::calcValue/calcDerivative: straight lines beyond the end knots
-        if x < xk[0]:
-            return scale * (yk[0] + (x - xk[0]) * b[0]), scale * b[0], 0.0
-        if x > xk[-1]:
-            return scale * (yk[-1] + (x - xk[-1]) * b[-1]), scale * b[-1], 0.0
-        k = min(max(bisect_right(xk, x) - 1, 0), n - 2)
-        dx = x - xk[k]
-        v = yk[k] + dx * (b[k] + dx * (c[k] + dx * d[k]))
-        d1 = b[k] + dx * (2.0 * c[k] + 3.0 * dx * d[k])
-        return scale * v, scale * d1, scale * (2.0 * c[k] + 6.0 * dx * d[k])
-
-    return spline
 
 
 class MarkerKinematics:
@@ -187,7 +111,18 @@ class MarkerKinematics:
         self._id_c = np.array([s.coordinate for s in ident], dtype=int)
         coupled = [s for s in hm.scalar_maps if not s.identity]
         self._funcs = [(s.iq, s.iv, s.coordinate, scalar_function(s.function)) for s in coupled]
-        self._funcs_vec = [(s.iq, s.iv, s.coordinate, vector_function(s.function)) for s in coupled]
+        same: dict[object, list] = {}  # equal functions (a left and a right knee) evaluated once
+        for sm in coupled:
+            same.setdefault(function_key(sm.function), []).append(sm)
+        self._funcs_vec = [
+            (
+                np.array([m.iq for m in ms]),
+                np.array([m.iv for m in ms]),
+                np.array([m.coordinate for m in ms]),
+                vector_function(ms[0].function),
+            )
+            for ms in same.values()
+        ]
         # the dofs' groups: one coordinate's dofs that move the same markers (a joint's chain)
         supports = [list(m.supports[j]) for j in range(m.njoints)]  # read once from Pinocchio
         moved = np.zeros((m.njoints, m.nv), dtype=bool)  # dof v moves what joint j carries
@@ -240,8 +175,10 @@ class MarkerKinematics:
                 for iq, iv, c, f in self._funcs:
                     QP[t, iq], slopes[t, iv], bends[t, iv] = f(float(Q[t, c]))
         else:
-            for iq, iv, c, fv in self._funcs_vec:
-                QP[:, iq], slopes[:, iv], bends[:, iv] = fv(Q[:, c])
+            for iqs, ivs, cs, fv in self._funcs_vec:
+                v, d1, d2 = fv(Q[:, cs].ravel())
+                QP[:, iqs], slopes[:, ivs] = v.reshape(T, -1), d1.reshape(T, -1)
+                bends[:, ivs] = d2.reshape(T, -1)
         if self.tree is not None and T >= TREE_FRAMES:
             R, o, dof_motion = self._tree_poses(QP, motion)
         else:
