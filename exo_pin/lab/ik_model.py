@@ -7,15 +7,18 @@ the joints are placed for all frames together (:class:`~exo_pin.dynamics.tree_ba
 NumPy over the joints), below that by Pinocchio frame by frame. Each coordinate's dofs form a
 group whose motion (the velocity at the world origin and the angular velocity, per unit rate
 of the coordinate) moves a marker at ``p`` with ``v + ω × p``; :meth:`MarkerKinematics.gradient`
-gives ``Jᵀ (s e)`` from the same motions without forming ``J``. The map is evaluated per
-coordinate, not through :meth:`HumanModel.pin_states` (built for whole trajectories, ~1 ms a
-call). The tests compare positions and Jacobians with Pinocchio's, frame by frame.
+gives ``Jᵀ (s e)`` from the same motions without forming ``J``, and
+:attr:`MarkerKinematics.hessians` the cost's Hessians (:mod:`exo_pin.lab.ik_hessian`, from the
+placement's joints and motions and the map's second derivatives). The map is evaluated per
+coordinate (:mod:`exo_pin.lab.ik_functions`; equal splines of two coordinates at once), not
+through :meth:`HumanModel.pin_states` (built for whole trajectories, ~1 ms a call). The tests
+compare positions and Jacobians with Pinocchio's, frame by frame.
 """
 
 from __future__ import annotations
 
-from bisect import bisect_right
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -23,84 +26,45 @@ import pinocchio as pin
 from ..dynamics.tree_batch import TreeBatch
 from ..errors import OsimModelError, ParameterError
 from ..human.osim import HumanModel
-from ..human.osim_functions import Multiplier, OsimFunction, SimmSpline
+from .ik_functions import function_key, scalar_function, vector_function
+from .ik_hessian import FrameSums, MarkerHessians
 from .markers import ModelMarker
 
-__all__ = ["MarkerKinematics", "scalar_function", "vector_function"]
+__all__ = ["MarkerKinematics", "Placement"]
 
 TREE_FRAMES = 12
 """From this many frames on, the kinematics of all frames at once (NumPy over the joints) is
 faster than Pinocchio frame by frame."""
 
 
-def vector_function(f: OsimFunction) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
-    """``x ↦ (f(x), f'(x))`` over an array, one ``searchsorted`` for a SimmSpline."""
-    scale = 1.0
-    if isinstance(f, Multiplier) and isinstance(f.function, SimmSpline):
-        scale, f = f.scale, f.function
-    if not isinstance(f, SimmSpline):
-        g = f
+class Placement(NamedTuple):
+    """:meth:`MarkerKinematics.placed` at T frames.
 
-        def generic(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            return g.value(x), g.d1(x)
+    Attributes:
+        P: (T, M, 3) marker positions [m].
+        motion: (T, 6, G) each dof group's motion per unit rate of its coordinate (or None).
+        dofs: (T, 6, D) each mapped dof's motion per unit rate of the dof (or None).
+        slopes, bends: (T, D) ``∂q_pin/∂q`` and ``∂²q_pin/∂q²`` of each mapped dof.
+        R, o: (T, K, 3, 3), (T, K, 3) the orientations and origins of the markers' joints.
+    """
 
-        return generic
-    xk, yk = np.asarray(f.x, dtype=float), np.asarray(f.y, dtype=float)
-    b, c, d = (np.asarray(a, dtype=float) for a in (f.b, f.c, f.d))
-    # pieces by searchsorted(xk, x, "right"): 0 the line before the first knot, k the cubic
-    # from knot k - 1, len(xk) the line beyond the last (SimmSpline::calcValue)
-    zero = np.zeros(1)
-    x0 = np.concatenate([xk[:1], xk[:-1], xk[-1:]])
-    c0 = np.stack(
-        [
-            np.concatenate([yk[:1], yk[:-1], yk[-1:]]),
-            np.concatenate([b[:1], b[:-1], b[-1:]]),
-            np.concatenate([zero, c[:-1], zero]),
-            np.concatenate([zero, d[:-1], zero]),
-        ]
-    )
-    c0 = np.ascontiguousarray(c0.T) * scale  # (pieces, 4)
-    dc = c0[:, 1:] * [1.0, 2.0, 3.0]  # the derivative's coefficients
+    P: np.ndarray
+    motion: np.ndarray | None
+    dofs: np.ndarray | None = None
+    slopes: np.ndarray | None = None
+    bends: np.ndarray | None = None
+    R: np.ndarray | None = None
+    o: np.ndarray | None = None
 
-    def spline(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        k = np.searchsorted(xk, x, side="right")
-        dx = x - x0[k]
-        a, e = c0[k], dc[k]
-        v = a[:, 0] + dx * (a[:, 1] + dx * (a[:, 2] + dx * a[:, 3]))
-        return v, e[:, 0] + dx * (e[:, 1] + dx * e[:, 2])
+    def take(self, frames: np.ndarray) -> Placement:
+        """The placement at some of its frames (an index or a mask)."""
+        return Placement(*(None if a is None else a[frames] for a in self))
 
-    return spline
-
-
-def scalar_function(f: OsimFunction) -> Callable[[float], tuple[float, float]]:
-    """``x ↦ (f(x), f'(x))`` for one float, fast for SimmSpline (and a multiple of one)."""
-    scale = 1.0
-    if isinstance(f, Multiplier) and isinstance(f.function, SimmSpline):
-        scale, f = f.scale, f.function
-    if not isinstance(f, SimmSpline):
-        g = f
-
-        def generic(x: float) -> tuple[float, float]:
-            a = np.array([x])
-            return float(g.value(a)[0]), float(g.d1(a)[0])
-
-        return generic
-    xk, yk = list(f.x), list(f.y)
-    b, c, d = (arr.tolist() for arr in (f.b, f.c, f.d))
-    n = len(xk)
-
-    def spline(x: float) -> tuple[float, float]:
-        # SimmSpline::calcValue/calcDerivative: straight lines beyond the end knots
-        if x < xk[0]:
-            return scale * (yk[0] + (x - xk[0]) * b[0]), scale * b[0]
-        if x > xk[-1]:
-            return scale * (yk[-1] + (x - xk[-1]) * b[-1]), scale * b[-1]
-        k = min(max(bisect_right(xk, x) - 1, 0), n - 2)
-        dx = x - xk[k]
-        v = yk[k] + dx * (b[k] + dx * (c[k] + dx * d[k]))
-        return scale * v, scale * (b[k] + dx * (2.0 * c[k] + 3.0 * dx * d[k]))
-
-    return spline
+    def hessians(self, hs: MarkerHessians, sums: FrameSums) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`MarkerHessians.at` here (the placement with motion)."""
+        parts = (self.R, self.o, self.motion, self.dofs, self.slopes, self.bends)
+        assert all(x is not None for x in parts)
+        return hs.at(*parts, sums)  # type: ignore[arg-type]
 
 
 class MarkerKinematics:
@@ -138,7 +102,7 @@ class MarkerKinematics:
         self._slot = np.searchsorted(self._joints, joint)  # each marker's joint in _joints
         self._in_joint = in_joint
         try:
-            self.tree: TreeBatch | None = TreeBatch(m)
+            self.tree: TreeBatch | None = TreeBatch.of(m)  # built once per model
         except ParameterError:  # a joint of more than one dof: Pinocchio frame by frame
             self.tree = None
         self._qp = pin.neutral(m)
@@ -147,13 +111,26 @@ class MarkerKinematics:
         self._id_c = np.array([s.coordinate for s in ident], dtype=int)
         coupled = [s for s in hm.scalar_maps if not s.identity]
         self._funcs = [(s.iq, s.iv, s.coordinate, scalar_function(s.function)) for s in coupled]
-        self._funcs_vec = [(s.iq, s.iv, s.coordinate, vector_function(s.function)) for s in coupled]
+        same: dict[object, list] = {}  # equal functions (a left and a right knee) evaluated once
+        for sm in coupled:
+            same.setdefault(function_key(sm.function), []).append(sm)
+        self._funcs_vec = [
+            (
+                np.array([m.iq for m in ms]),
+                np.array([m.iv for m in ms]),
+                np.array([m.coordinate for m in ms]),
+                vector_function(ms[0].function),
+            )
+            for ms in same.values()
+        ]
         # the dofs' groups: one coordinate's dofs that move the same markers (a joint's chain)
-        moves = np.zeros((len(markers), m.nv), dtype=bool)  # dof v moves marker k
-        for k, j in enumerate(joint):
-            for s in m.supports[int(j)][1:]:
-                jm = m.joints[s]
-                moves[k, jm.idx_v : jm.idx_v + jm.nv] = True
+        supports = [list(m.supports[j]) for j in range(m.njoints)]  # read once from Pinocchio
+        moved = np.zeros((m.njoints, m.nv), dtype=bool)  # dof v moves what joint j carries
+        for j in range(1, m.njoints):
+            for sj in supports[j][1:]:
+                jm = m.joints[sj]
+                moved[j, jm.idx_v : jm.idx_v + jm.nv] = True
+        moves = moved[joint]  # dof v moves marker k
         keys = sorted({(s.coordinate, moves[:, s.iv].tobytes()) for s in hm.scalar_maps})
         group = {key: g for g, key in enumerate(keys)}
         maps = sorted(hm.scalar_maps, key=lambda s: group[(s.coordinate, moves[:, s.iv].tobytes())])
@@ -161,12 +138,29 @@ class MarkerKinematics:
         gof = [group[(s.coordinate, moves[:, s.iv].tobytes())] for s in maps]
         self._starts = np.searchsorted(gof, np.arange(len(keys)))  # each group's first dof
         self._gmask = np.array([moves[:, maps[s].iv] for s in self._starts]).T.astype(float)
+        self._dof_group = np.eye(len(keys))[gof]  # (D, G): each dof's group
         gcoord = np.array([c for c, _ in keys], dtype=int)
         self._coords = np.unique(gcoord)  # the coordinates that move some dof
         self._cstarts = np.searchsorted(gcoord, self._coords)  # their first group
         self._plain = bool(np.array_equal(gcoord, np.arange(self.n)))  # a group a coordinate
+        # the Hessians: which dof supports which (a dof of joint j supports those of the joints
+        # j supports), which follow a function of their coordinate
+        joint_of = {m.joints[j].idx_v: j for j in range(1, m.njoints) if m.joints[j].nv == 1}
+        jd = [joint_of.get(int(d), -1) for d in self._dofs]
+        self.hessians: MarkerHessians | None = None
+        """The Hessians of the markers' cost (None: Gauss–Newton's ``JᵀJ`` from :meth:`batch`
+        only)."""
+        if -1 not in jd and len(markers):
+            before = np.array([[a in supports[b] for b in jd] for a in jd], dtype=bool)
+            curved = np.array([not s.identity for s in maps], dtype=bool)
+            turning = np.array([not m.joints[j].shortname().startswith("JointModelP") for j in jd])
+            hs = MarkerHessians(
+                self._slot, in_joint, self._gmask, self._starts, before, gcoord, self.n, curved,
+                turning,
+            )  # fmt: skip
+            self.hessians = hs if hs.known else None
 
-    def placed(self, Q: np.ndarray, motion: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+    def placed(self, Q: np.ndarray, motion: bool = True) -> Placement:
         """Marker positions (T, M, 3) and, if ``motion``, each dof group's motion (T, 6, G):
         the velocity of the point at the world origin and the angular velocity per unit
         rate of its coordinate (the group's dofs' motions times their slopes, summed)."""
@@ -175,13 +169,16 @@ class MarkerKinematics:
         QP = np.tile(self._qp, (T, 1))
         QP[:, self._id_iq] = Q[:, self._id_c]
         slopes = np.ones((T, self.model.nv))  # ∂q_pin/∂q of each Pinocchio dof
+        bends = np.zeros((T, self.model.nv))  # ∂²q_pin/∂q²
         if T <= 4:  # a frame or a few: the scalar functions are faster
             for t in range(T):
                 for iq, iv, c, f in self._funcs:
-                    QP[t, iq], slopes[t, iv] = f(float(Q[t, c]))
+                    QP[t, iq], slopes[t, iv], bends[t, iv] = f(float(Q[t, c]))
         else:
-            for iq, iv, c, fv in self._funcs_vec:
-                QP[:, iq], slopes[:, iv] = fv(Q[:, c])
+            for iqs, ivs, cs, fv in self._funcs_vec:
+                v, d1, d2 = fv(Q[:, cs].ravel())
+                QP[:, iqs], slopes[:, ivs] = v.reshape(T, -1), d1.reshape(T, -1)
+                bends[:, ivs] = d2.reshape(T, -1)
         if self.tree is not None and T >= TREE_FRAMES:
             R, o, dof_motion = self._tree_poses(QP, motion)
         else:
@@ -191,9 +188,11 @@ class MarkerKinematics:
         P += Rs[..., 1] * loc[:, None, 1]
         P += Rs[..., 2] * loc[:, None, 2]
         if dof_motion is None:
-            return P, None
+            return Placement(P, None)
         d = self._dofs
-        return P, np.add.reduceat(dof_motion[:, :, d] * slopes[:, None, d], self._starts, axis=2)
+        dofs = dof_motion[:, :, d]
+        Vg = (dofs * slopes[:, None, d]) @ self._dof_group
+        return Placement(P, Vg, dofs, slopes[:, d], bends[:, d], R, o)
 
     def batch(
         self,
@@ -201,7 +200,7 @@ class MarkerKinematics:
         jacobians: bool = True,
         columns: np.ndarray | None = None,
         scale: np.ndarray | None = None,
-        placed: tuple[np.ndarray, np.ndarray | None] | None = None,
+        placed: Placement | None = None,
     ) -> tuple[np.ndarray, np.ndarray | None]:
         """Over T frames: marker positions (T, M, 3) [m] and ``∂p/∂q`` (T, M, 3, n) (or None).
 
@@ -212,7 +211,7 @@ class MarkerKinematics:
             scale: (T, M) factors of each marker's rows of ``∂p/∂q`` (e.g. √weight).
             placed: :meth:`placed` at Q, when known.
         """
-        P, Vg = self.placed(Q, jacobians) if placed is None else placed
+        P, Vg = (self.placed(Q, jacobians) if placed is None else placed)[:2]
         if Vg is None:
             return P, None
         T = len(P)
@@ -241,7 +240,7 @@ class MarkerKinematics:
         measured: np.ndarray,
         s: np.ndarray,
         columns: np.ndarray,
-        placed: tuple[np.ndarray, np.ndarray | None] | None = None,
+        placed: Placement | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Half the weighted squared errors ``½ Σ sᵢ ‖pᵢ(q) − mᵢ‖²`` (T,) and their gradient
         over the coordinates ``columns`` (T, C), without the Jacobian: each coordinate's
@@ -252,7 +251,7 @@ class MarkerKinematics:
             Q: (T, n) coordinates [rad or m]; measured: (T, M, 3) [m]; s: (T, M) weights.
             placed: :meth:`placed` at Q, when known.
         """
-        P, Vg = self.placed(Q) if placed is None else placed
+        P, Vg = (self.placed(Q) if placed is None else placed)[:2]
         assert Vg is not None
         e = P - measured
         f = s[:, :, None] * e
