@@ -198,3 +198,24 @@ def test_without_a_c_compiler_the_same_numbers(monkeypatch: pytest.MonkeyPatch) 
         route = CompiledRoute(wm, bodies(tr))
     assert_same(wm, tr, route, {s: SpringLaw.from_user(2.0, 10.0, leg.L_ref_m)
                                 for s, leg in wm.legs.items()})  # fmt: skip
+
+
+def test_two_plates_under_one_foot() -> None:
+    """Each foot's load split between two plates (a quarter and the rest, at the same point):
+    summed on the foot, each plate with its own contact threshold (as ``augment``), the same
+    moments on either route."""
+    tr = trial("Gait10dof18musc")
+    split = [
+        [
+            PointLoad(ld.body, s * ld.force, ld.point, s * ld.torque)
+            for ld in fr
+            for s in (0.25, 0.75)
+        ]
+        for fr in tr.loads
+    ]
+    wm = build_wearer(tr.human, load_mount(), load_params().replace(a5_mm=40.0), load_kg=20.0)
+    route = CompiledRoute(wm, bodies(tr))
+    parts = route.run(route.prepare(tr.time_s, tr.q, tr.v, tr.a, split), stroke_check=False)
+    mo = follow(wm, tr.time_s, tr.q, tr.v, tr.a, stroke_check=False)
+    aug = augment(wm, split, added_wrench(wm, mo))
+    close(parts.moments(wm).u, wearer_moments(wm, mo, aug.loads).u, "two plates, NumPy route")

@@ -294,11 +294,17 @@ class CompiledRoute:
             f = np.array([ld.force for ld in flat], dtype=float)
             p = np.array([ld.point for ld in flat], dtype=float)
             t = np.array([ld.torque for ld in flat], dtype=float)
-            np.add.at(fl, at, np.concatenate([f, t + np.cross(p, f)], axis=1))
+            wrench = np.concatenate([f, t + np.cross(p, f)], axis=1)
             up = _vertical_axis(np.asarray(self.wm.human.gravity))
             feet = [col[b] for b in {sm.foot for sm in self.wm.mount.sides.values()} if b in col]
             fz = np.where(np.isin(at[1], feet), np.maximum(f[:, up], 0.0), 0.0)
-            np.add.at(vert, at, np.where(fz < CONTACT_N, 0.0, fz))
+            fz = np.where(fz < CONTACT_N, 0.0, fz)  # a plate's threshold, as augment's
+            cell = at[0] * max(nl, 1) + at[1]
+            if np.unique(cell).size == cell.size:  # one load per body and frame: the usual
+                fl[at], vert[at] = wrench, fz
+            else:  # several plates under one body: summed
+                np.add.at(fl, at, wrench)
+                np.add.at(vert, at, fz)
         total = vert.sum(axis=1, keepdims=True)
         share = np.divide(vert, total, out=np.zeros_like(vert), where=total > 0.0)
         return fl[:, :nl].reshape(T, -1), share
