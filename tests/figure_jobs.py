@@ -40,3 +40,16 @@ def hangs_elsewhere(pid: int, side_in: float, path: Path) -> None:
 
 def always_fails(path: Path) -> None:
     raise ValueError("this figure cannot be drawn")
+
+
+def meet(marks: str, n: int, side_in: float, path: Path) -> None:
+    """Draws :func:`square` once ``n`` processes have each started one such job (marks: a
+    folder where each leaves its pid); fails after a minute alone: proof of ``n`` lanes."""
+    folder = Path(marks)
+    (folder / str(os.getpid())).touch()
+    deadline = time.monotonic() + 60.0
+    while len(list(folder.iterdir())) < n:
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"no {n} processes drew at once")
+        time.sleep(0.01)
+    square(side_in, path)

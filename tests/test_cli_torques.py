@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 
 import numpy as np
 
 from exo_pin.cli import main
+from exo_pin.report.figure_worker import ENV_SWITCH
 
 # The issue's column list, verbatim.
 ISSUE_COLUMNS = (
@@ -79,3 +83,35 @@ def test_negative_stiffness_is_refused_and_nothing_is_written(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--stiffness -1 N/mm is outside its plausible range 0–200 N/mm" in err
     assert not (tmp_path / "r").exists()
+
+
+PNGS = ("torques.png", "spring.png", "angle_relations.png", "gait_fit.png")
+_IN_A_PROCESS = (
+    "import sys\n"
+    "from exo_pin.cli import main\n"
+    "code = main(['torques', '--samples', '48', '--out', sys.argv[1]])\n"
+    "print('matplotlib here:', 'matplotlib' in sys.modules)\n"
+    "sys.exit(code)\n"
+)
+
+
+def _run_alone(out, worker: bool) -> str:
+    env = {**os.environ, ENV_SWITCH: "1" if worker else "0"}
+    proc = subprocess.run(
+        [sys.executable, "-c", _IN_A_PROCESS, str(out)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout.strip().splitlines()[-1]
+
+
+def test_the_worker_draws_every_figure_with_the_bytes_of_the_run(tmp_path):
+    """With its figure worker the run never imports matplotlib (the worker draws all four,
+    the torque and spring figures from plain arrays), and writes the same files."""
+    assert _run_alone(tmp_path / "w", worker=True) == "matplotlib here: False"
+    assert _run_alone(tmp_path / "h", worker=False) == "matplotlib here: True"
+    for png in PNGS:
+        assert (tmp_path / "w" / png).read_bytes() == (tmp_path / "h" / png).read_bytes(), png

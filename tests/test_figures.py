@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import os
+import pickle
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -76,6 +78,27 @@ def test_fixed_layout_figures_keep_every_label_on_the_canvas_and_apart(study) ->
 def test_the_gait_fit_figure_is_readable(study) -> None:
     gait, _, _ = study
     _assert_readable(fit_figure(gait.trial, gait.cycle, gait.fit), "gait fit")
+
+
+def test_the_torque_curves_draw_the_result_and_travel_without_the_dynamics(study, tmp_path):
+    """The worker's copy of a torque study (plain arrays) draws the same two figures, and a
+    fresh process unpickles it without importing Pinocchio."""
+    _, r, _ = study
+    curves = plots.TorqueCurves.of(r)
+    assert plots.TorqueCurves.of(curves) is curves
+    for draw in (plots.plot_torques, plots.plot_spring):
+        a, b = tmp_path / f"{draw.__name__}_r.png", tmp_path / f"{draw.__name__}_c.png"
+        draw(r, a)
+        draw(curves, b)
+        assert a.read_bytes() == b.read_bytes()
+    code = (
+        "import pickle, sys; c = pickle.load(sys.stdin.buffer); "
+        "print(c.k_N_per_mm, 'pinocchio' in sys.modules)"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], input=pickle.dumps(curves), capture_output=True, timeout=120
+    )
+    assert proc.stdout.decode().split() == [f"{r.spring.k_N_per_mm}", "False"], proc.stderr
 
 
 def test_a_deliberately_crowded_layout_is_caught(study) -> None:
@@ -176,6 +199,60 @@ def test_a_hung_worker_is_given_up_and_its_figures_drawn_here(
     assert proc.returncode is not None  # killed on the way out
     expected = _write(tmp_path / "h", jobs, enabled=False, remote=1)
     assert {p.name: p.read_bytes() for p in paths} == expected
+
+
+def test_the_worker_draws_on_several_processes_the_bytes_of_one(tmp_path, in_repo) -> None:
+    """Two jobs that each wait for the other's process: done only if two lanes draw at once."""
+    lanes = figure_server.lanes_for(2)
+    if lanes < 2:
+        pytest.skip("one core: the worker draws on one process")
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    jobs = [FigureJob(f"m{i}.png", figure_jobs.meet, (str(marks), 2, 2.0 + i)) for i in range(2)]
+    there = _write(tmp_path / "there", jobs, enabled=True, remote=2)
+    assert REPORTS["there"] == {"m0.png": "ok", "m1.png": "ok"}
+    assert len(list(marks.iterdir())) == 2  # two processes, each drew one
+    squares = [FigureJob(f"m{i}.png", figure_jobs.square, (2.0 + i,)) for i in range(2)]
+    assert there == _write(tmp_path / "here", squares, enabled=False, remote=0)
+
+
+def test_the_worker_is_handed_the_costliest_figures_first(tmp_path, in_repo) -> None:
+    costs = (1.0, 3.0, 2.0, 3.0)
+    jobs = [
+        FigureJob(f"sq{i}.png", figure_jobs.square, (2.0,), cost=c) for i, c in enumerate(costs)
+    ]
+    with OutputFolder(tmp_path, "test") as folder, FigureWorker(True) as worker:
+        worker.write(folder, jobs, remote=4)
+        assert worker._dir is not None
+        with (worker._dir / figure_worker.JOBS_FILE).open("rb") as fh:
+            order = [name for name, *_ in pickle.load(fh)]
+    assert order == ["sq1.png", "sq3.png", "sq2.png", "sq0.png"]  # by cost, ties in order
+
+
+def test_hung_lanes_are_ended_with_the_worker(tmp_path, in_repo, monkeypatch) -> None:
+    """Every process the worker forked goes with it: none is left once the run is over."""
+    monkeypatch.setattr(figure_worker, "TIMEOUT_S", 1.0)
+    jobs = [
+        FigureJob(f"f{i}.png", figure_jobs.hangs_elsewhere, (os.getpid(), 2.0 + i))
+        for i in range(2)
+    ]
+    with OutputFolder(tmp_path / "w", "test") as folder, FigureWorker(True) as worker:
+        proc = worker._proc
+        assert proc is not None
+        worker.write(folder, jobs, remote=2)
+    assert proc.returncode is not None
+    deadline = time.monotonic() + 30.0  # killed lanes are reaped by init, soon
+    while _group_alive(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not _group_alive(proc.pid)  # no process is left in the worker's group
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
 
 
 def test_an_error_in_a_figure_reaches_the_run_as_without_worker(tmp_path, in_repo) -> None:

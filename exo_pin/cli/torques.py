@@ -137,21 +137,24 @@ def _run(args: argparse.Namespace, figures: FigureWorker) -> int:
         json_path = folder.write_text("summary.json", json.dumps(summary, indent=2) + "\n")
         print("[4/4] drawing the figures", flush=True)
         pose = closed_form(r.trajectory.q_act, params, check=False)
+        curves = plots.TorqueCurves.of(r)  # plain arrays: the worker unpickles no Pinocchio
+        # costs: the figures' drawing times, relative (the worker starts with the costliest)
         jobs = [
-            FigureJob("torques.png", plots.plot_torques, (r,)),
-            FigureJob("spring.png", plots.plot_spring, (r,)),
+            FigureJob("torques.png", plots.plot_torques, (curves,), cost=4),
+            FigureJob("spring.png", plots.plot_spring, (curves,), cost=2),
             FigureJob(
                 "angle_relations.png",
                 plots.plot_angle_relations,
                 (pose,),
                 {"title": "α, β, β1 along the gait cycle"},
+                cost=3,
             ),
         ]
         trial, cycle = gait.trial, gait.cycle
         if trial is not None and cycle is not None:  # not for a fit read from its record
-            jobs.append(FigureJob("gait_fit.png", plot_fit, (trial, cycle, gait.fit)))
-        # the worker draws the figures that need no Pinocchio to unpickle: α-β and the fit
-        pngs = figures.write(folder, jobs, remote=len(jobs) - 2)
+            jobs.append(FigureJob("gait_fit.png", plot_fit, (trial, cycle, gait.fit), cost=5))
+        # all by the worker: this process would first have to import matplotlib (0.3 s)
+        pngs = figures.write(folder, jobs, remote=len(jobs))
     for path in (csv_path, json_path, *pngs):
         print(f"wrote {path}")
     print(f"done in {elapsed_s():.1f} s")

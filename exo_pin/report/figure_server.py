@@ -2,13 +2,17 @@
 
 Started by :class:`~exo_pin.report.figure_worker.FigureWorker` when a run begins. It imports
 matplotlib at once (the run computes meanwhile), then waits for one line on its standard input:
-``go`` means ``FOLDER/jobs.pickle`` holds a list of ``(name, draw, args, kwargs)``; it calls
-``draw(*args, FOLDER/name, **kwargs)`` for each and writes ``FOLDER/results.pickle``: name →
-``"ok"`` or the error's text (the run then draws that figure itself and meets the error). End
-of input without ``go`` means the run needs nothing: the process exits. It imports nothing of
-exo-pin but what the pickled jobs name, so it is ready soon. ``ORIGIN`` is the run's
-``exo_pin/__init__.py``: a server that imported another exo_pin exits at once (code 3), and
-the run draws everything itself.
+``go`` means ``FOLDER/jobs.pickle`` holds a list of ``(name, draw, args, kwargs)``, largest
+first; it calls ``draw(*args, FOLDER/name, **kwargs)`` for each and writes
+``FOLDER/results.pickle``: name → ``"ok"`` or the error's text (the run then draws that figure
+itself and meets the error). End of input without ``go`` means the run needs nothing: the
+process exits. It imports nothing of exo-pin but what the pickled jobs name, so it is ready soon.
+``ORIGIN`` is the run's ``exo_pin/__init__.py``: a server that imported another exo_pin exits at
+once (code 3), and the run draws everything itself.
+
+Where it can fork (POSIX), it draws on up to :data:`LANES` processes that share its imports:
+each lane takes the next job no other lane has claimed (an exclusive file in ``FOLDER/claims``)
+and reports what it drew; a lane that dies reports nothing, so the run draws its figures again.
 """
 
 from __future__ import annotations
@@ -16,11 +20,17 @@ from __future__ import annotations
 import os
 import pickle
 import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 JOBS_FILE, RESULTS_FILE = "jobs.pickle", "results.pickle"  # as in figure_worker (tested)
 #: The ``__init__.py`` of the exo_pin this module belongs to (the one imported here).
 PACKAGE_INIT = Path(__file__).resolve().parents[1] / "__init__.py"
+LANES = 2
+"""The most processes drawing at once (the run itself waits meanwhile)."""
+
+Job = tuple[str, Callable[..., object], tuple[Any, ...], dict[str, Any]]
 
 
 def _warm_up() -> None:
@@ -34,6 +44,75 @@ def _warm_up() -> None:
     fig.savefig(io.BytesIO(), format="png", dpi=10)
 
 
+def lanes_for(n_jobs: int) -> int:
+    """How many processes draw ``n_jobs`` figures: one per job, at most :data:`LANES` and the
+    cores this process may use; one where it cannot fork."""
+    if not hasattr(os, "fork"):
+        return 1
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(1, min(LANES, n_jobs, cores or 1))
+
+
+def _claim(claims: Path, name: str) -> bool:
+    try:
+        os.close(os.open(claims / name, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+    except FileExistsError:
+        return False
+    return True
+
+
+def _draw(folder: Path, jobs: Sequence[Job], claims: Path | None) -> dict[str, str]:
+    """Draw every job not claimed by another lane (every job without ``claims``)."""
+    results: dict[str, str] = {}
+    for name, draw, args, kwargs in jobs:
+        if claims is not None and not _claim(claims, name):
+            continue
+        try:
+            draw(*args, folder / name, **kwargs)
+            results[name] = "ok"
+        except Exception as exc:  # reported; the run draws it again and meets the error itself
+            results[name] = f"{type(exc).__name__}: {exc}"
+    return results
+
+
+def _dump(results: dict[str, str], path: Path) -> None:
+    with path.with_name(f"{path.name}.tmp").open("wb") as fh:
+        pickle.dump(results, fh)
+    os.replace(path.with_name(f"{path.name}.tmp"), path)
+
+
+def draw_jobs(folder: Path, jobs: Sequence[Job]) -> dict[str, str]:
+    """Draw ``jobs`` into ``folder`` on :func:`lanes_for` processes; name → "ok" or its error.
+
+    A job whose lane died (or raised outside its drawing) is missing from the answer.
+    """
+    lanes = lanes_for(len(jobs))
+    if lanes == 1:
+        return _draw(folder, jobs, None)
+    claims = folder / "claims"
+    claims.mkdir()
+    children = []
+    for lane in range(1, lanes):
+        pid = os.fork()
+        if pid == 0:  # a lane: draw, report, leave without the parent's teardown
+            code = 0
+            try:
+                _dump(_draw(folder, jobs, claims), folder / f"lane{lane}.pickle")
+            except BaseException:
+                code = 1
+            os._exit(code)
+        children.append((pid, folder / f"lane{lane}.pickle"))
+    results = _draw(folder, jobs, claims)
+    for pid, report in children:
+        os.waitpid(pid, 0)
+        try:
+            with report.open("rb") as fh:
+                results.update(pickle.load(fh))
+        except (OSError, EOFError, pickle.UnpicklingError):
+            pass  # that lane died: its figures are drawn again by the run
+    return results
+
+
 def serve(folder: Path) -> int:
     """Warm up, wait for ``go``, draw the jobs of ``folder``, write their results."""
     _warm_up()
@@ -41,16 +120,7 @@ def serve(folder: Path) -> int:
         return 0  # the run ended, or drew everything itself
     with (folder / JOBS_FILE).open("rb") as fh:
         jobs = pickle.load(fh)
-    results: dict[str, str] = {}
-    for name, draw, args, kwargs in jobs:
-        try:
-            draw(*args, folder / name, **kwargs)
-            results[name] = "ok"
-        except Exception as exc:  # reported; the run draws it again and meets the error itself
-            results[name] = f"{type(exc).__name__}: {exc}"
-    with (folder / f"{RESULTS_FILE}.tmp").open("wb") as fh:
-        pickle.dump(results, fh)
-    os.replace(folder / f"{RESULTS_FILE}.tmp", folder / RESULTS_FILE)
+    _dump(draw_jobs(folder, jobs), folder / RESULTS_FILE)
     return 0
 
 

@@ -4,8 +4,9 @@ A run's figures cost more than its numbers: importing matplotlib takes about 0.3
 figure 0.1–0.2 s, against milliseconds for the torques. A :class:`FigureWorker` starts
 ``python -P -m exo_pin.report.figure_server`` when the run begins, so matplotlib is imported in
 parallel with the run's own imports and computation; :meth:`FigureWorker.write` then hands it
-some of the figures (module-level drawing functions and picklable arguments, through a file)
-and draws the rest itself.
+some of the figures (module-level drawing functions and picklable arguments, through a file),
+which it draws on both cores (:func:`~exo_pin.report.figure_server.draw_jobs`), and draws the
+rest itself.
 
 The worker only ever saves time. Whatever it fails to deliver (it could not start, it died,
 its drawing raised, it took over :data:`TIMEOUT_S`) is drawn again in this process, so the
@@ -21,6 +22,7 @@ import functools
 import os
 import pickle
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -52,12 +54,15 @@ class FigureJob:
         name: the file's name in the output folder.
         draw: a module-level function (the worker finds it by name).
         args, kwargs: its arguments before and after the path (picklable).
+        cost: its drawing time relative to the other jobs' (the worker starts with the
+            costliest, so that its processes finish together).
     """
 
     name: str
     draw: Callable[..., object]
     args: tuple[Any, ...] = ()
     kwargs: Mapping[str, Any] = field(default_factory=dict)
+    cost: float = 1.0
 
     def run(self, path: Path) -> None:
         self.draw(*self.args, path, **self.kwargs)
@@ -91,8 +96,8 @@ class FigureWorker:
     ) -> None:
         proc, self._proc = self._proc, None
         if proc is not None:
-            if proc.poll() is None:
-                proc.kill()
+            if proc.poll() is None or proc.returncode != 0:
+                _kill_group(proc)  # the worker and any drawing process it forked
             with contextlib.suppress(Exception):
                 proc.wait(timeout=10)
             if proc.stdin is not None:
@@ -123,6 +128,9 @@ class FigureWorker:
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,  # its failures are redrawn here, and met here
                 env=env,
+                # its own process group, which this process ends whole on its way out (a
+                # Ctrl-C reaches this process, which then does so)
+                process_group=0 if os.name == "posix" else None,
             )
         except OSError:
             self._proc = None  # no worker: everything is drawn here
@@ -145,8 +153,9 @@ class FigureWorker:
     def _send(self, jobs: list[FigureJob]) -> bool:
         assert self._proc is not None and self._dir is not None and self._proc.stdin is not None
         try:
+            order = sorted(jobs, key=lambda j: -j.cost)  # the costliest first (stable)
             with (self._dir / f"{JOBS_FILE}.tmp").open("wb") as fh:
-                pickle.dump([(j.name, j.draw, j.args, dict(j.kwargs)) for j in jobs], fh)
+                pickle.dump([(j.name, j.draw, j.args, dict(j.kwargs)) for j in order], fh)
             os.replace(self._dir / f"{JOBS_FILE}.tmp", self._dir / JOBS_FILE)
             self._proc.stdin.write(b"go\n")
             self._proc.stdin.close()
@@ -174,3 +183,12 @@ class FigureWorker:
         except (subprocess.TimeoutExpired, OSError, EOFError, pickle.UnpicklingError):
             return {}
         return results if isinstance(results, dict) else {}
+
+
+def _kill_group(proc: subprocess.Popen[bytes]) -> None:
+    """End the worker and every process of its group (its drawing lanes)."""
+    if os.name == "posix":
+        with contextlib.suppress(OSError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    with contextlib.suppress(OSError):
+        proc.kill()

@@ -26,6 +26,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ObjectiveCurve",
+    "TorqueCurves",
     "angle_relations_figure",
     "objective_curve_figure",
     "plot_angle_relations",
@@ -91,9 +92,47 @@ def workspace_figure(result: WorkspaceResult) -> Figure:
     return fig
 
 
-def torques_figure(result: TorqueResult, title: str = "") -> Figure:
+@dataclass(frozen=True)
+class TorqueCurves:
+    """What :func:`torques_figure` and :func:`spring_figure` draw of a torque study: plain
+    arrays, so that it pickles without the dynamics (the figure worker draws from it).
+
+    Attributes:
+        time_s: the samples' times [s]; ``tau_Nm``, ``tau_nospring_Nm``: ``(N, 4)`` [N·m].
+        spring_force_N, spring_compression_m, spring_slack: the CS over the cycle.
+        k_N_per_mm, F0_N: the spring's stiffness and preload.
+    """
+
+    time_s: NDArray[np.float64]
+    tau_Nm: NDArray[np.float64]
+    tau_nospring_Nm: NDArray[np.float64]
+    spring_force_N: NDArray[np.float64]
+    spring_compression_m: NDArray[np.float64]
+    spring_slack: NDArray[np.bool_]
+    k_N_per_mm: float
+    F0_N: float
+
+    @classmethod
+    def of(cls, result: TorqueResult | TorqueCurves) -> TorqueCurves:
+        """The curves of ``result`` (``result`` itself if it is curves already)."""
+        if isinstance(result, TorqueCurves):
+            return result
+        return cls(
+            time_s=result.trajectory.time_s,
+            tau_Nm=result.tau_Nm,
+            tau_nospring_Nm=result.tau_nospring_Nm,
+            spring_force_N=result.spring_force_N,
+            spring_compression_m=result.spring_compression_m,
+            spring_slack=result.spring_slack,
+            k_N_per_mm=float(result.spring.k_N_per_mm),
+            F0_N=float(result.spring.F0_N),
+        )
+
+
+def torques_figure(result: TorqueResult | TorqueCurves, title: str = "") -> Figure:
     """Human-joint torques over the cycle with and without the spring (the study's Fig. 12)."""
-    t = result.trajectory.time_s
+    result = TorqueCurves.of(result)
+    t = result.time_s
     fig, axes = grid_figure((8, 9), 4, 1, sharex=True, margins=Margins(hspace=0.2))
     for i, (ax, name) in enumerate(
         zip(axes, ("waist τ1", "hip τ2", "knee τ3", "ankle τ4"), strict=True)
@@ -103,7 +142,7 @@ def torques_figure(result: TorqueResult, title: str = "") -> Figure:
             t,
             result.tau_Nm[:, i],
             color="C0",
-            label=f"with spring (k = {result.spring.k_N_per_mm:g} N/mm)",
+            label=f"with spring (k = {result.k_N_per_mm:g} N/mm)",
         )
         ax.set_ylabel(f"{name} [N·m]")
         ax.grid(alpha=0.3)
@@ -113,9 +152,10 @@ def torques_figure(result: TorqueResult, title: str = "") -> Figure:
     return fig
 
 
-def spring_figure(result: TorqueResult, title: str = "") -> Figure:
+def spring_figure(result: TorqueResult | TorqueCurves, title: str = "") -> Figure:
     """Spring force and compression over the cycle (the study's Fig. 13)."""
-    t = result.trajectory.time_s
+    result = TorqueCurves.of(result)
+    t = result.time_s
     fig, (a1, a2) = grid_figure((8, 5.5), 2, 1, sharex=True, margins=Margins(hspace=0.2))
     a1.plot(t, result.spring_force_N, color="C3")
     if result.spring_slack.any():
@@ -135,8 +175,8 @@ def spring_figure(result: TorqueResult, title: str = "") -> Figure:
     a2.grid(alpha=0.3)
     fig.suptitle(
         title
-        or f"Fig. 13: CS spring over the gait (k = {result.spring.k_N_per_mm:g} N/mm, "
-        f"F0 = {result.spring.F0_N:g} N)"
+        or f"Fig. 13: CS spring over the gait (k = {result.k_N_per_mm:g} N/mm, "
+        f"F0 = {result.F0_N:g} N)"
     )
     return fig
 
@@ -202,12 +242,12 @@ def plot_workspace(result: WorkspaceResult, path: str | Path) -> Path:
     return save_png(workspace_figure(result), path)
 
 
-def plot_torques(result: TorqueResult, path: str | Path, title: str = "") -> Path:
+def plot_torques(result: TorqueResult | TorqueCurves, path: str | Path, title: str = "") -> Path:
     """Write :func:`torques_figure` to ``path`` (PNG)."""
     return save_png(torques_figure(result, title), path)
 
 
-def plot_spring(result: TorqueResult, path: str | Path, title: str = "") -> Path:
+def plot_spring(result: TorqueResult | TorqueCurves, path: str | Path, title: str = "") -> Path:
     """Write :func:`spring_figure` to ``path`` (PNG)."""
     return save_png(spring_figure(result, title), path)
 
