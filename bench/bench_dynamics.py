@@ -91,17 +91,30 @@ def _one_torques_run(out: str, worker: bool) -> tuple[float, float]:
     return numbers, time.perf_counter() - t0
 
 
+def _bare_interpreter() -> float:
+    """Seconds for ``python -c pass`` (this venv's interpreter): the floor of any command."""
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "pass"], check=True)
+    return time.perf_counter() - t0
+
+
 def torques_end_to_end() -> list[Row]:
     """``exo-pin torques`` as ``make torques`` runs it (warm .venv), with and without the figure
-    worker, in alternation: the median wall time, and when the numbers were on disk."""
+    worker, and the bare interpreter's start, in alternation: the median wall time and the
+    fastest run (the least disturbed on a shared machine), and when the numbers were on disk."""
     runs: dict[bool, list[tuple[float, float]]] = {True: [], False: []}
+    bare: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(7):
             for worker in (True, False):
                 runs[worker].append(_one_torques_run(tmp, worker))
+            bare.append(_bare_interpreter())
     with_worker, alone = np.median(runs[True], axis=0), np.median(runs[False], axis=0)
+    fastest = min(end for _, end in runs[True])
     return [
         ("exo-pin torques end to end (warm .venv, figure worker)", float(with_worker[1]), "s"),
+        ("  its fastest of 7 runs", fastest, "s"),
+        ("  / bare interpreter start, python -c pass (same run)", fastest / min(bare), "×"),
         ("exo-pin torques end to end, figures all in one process", float(alone[1]), "s"),
         ("  of which until the CSV and JSON are written", float(with_worker[0]), "s"),
     ]

@@ -6,21 +6,35 @@ whose labels have known room, so :func:`grid_figure` places the axes with margin
 (``subplots_adjust`` wants fractions of the figure, converted here); the tests check that no
 text of a drawn figure leaves the canvas or runs into the next panel.
 
+:func:`save_png` encodes the PNG itself (:func:`png_bytes`: RGB when the canvas is opaque, no
+row filters, fast deflate): matplotlib's PNG writer (Pillow) spends about as long choosing a
+filter for every row and compressing as matplotlib spends drawing the figure. The pixels are
+the same.
+
 matplotlib is imported inside the functions: importing this module costs nothing, and no pyplot
 state or global backend switch is touched (notebooks keep their backend).
 """
 
 from __future__ import annotations
 
+import struct
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["Margins", "agg_figure", "constrained_figure", "grid_figure", "save_png"]
+__all__ = ["Margins", "agg_figure", "constrained_figure", "grid_figure", "png_bytes", "save_png"]
+
+PNG_LEVEL = 1
+"""The deflate level of :func:`png_bytes` (1: as small as Pillow's default on these figures,
+four times faster)."""
 
 
 @dataclass(frozen=True)
@@ -60,10 +74,61 @@ def constrained_figure(figsize: tuple[float, float]) -> Figure:
 
 
 def save_png(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
-    """Write ``fig`` to ``path`` (its suffix picks the format) at ``dpi``; returns the path."""
+    """Write ``fig`` to ``path`` (its suffix picks the format) at ``dpi``; returns the path.
+
+    A ``.png`` of a figure on an Agg canvas is drawn here at ``dpi`` (as ``savefig`` draws it)
+    and encoded by :func:`png_bytes`; any other file goes through ``savefig``.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
     path = Path(path)
-    fig.savefig(path, dpi=dpi)
+    if path.suffix.lower() != ".png" or not isinstance(fig.canvas, FigureCanvasAgg):
+        fig.savefig(path, dpi=dpi)
+        return path
+    before = fig.dpi
+    fig.dpi = dpi
+    try:
+        fig.canvas.draw()
+        data = png_bytes(np.asarray(fig.canvas.buffer_rgba()), dpi)
+    finally:
+        fig.dpi = before
+    path.write_bytes(data)
     return path
+
+
+def png_bytes(rgba: NDArray[np.uint8], dpi: float, level: int = PNG_LEVEL) -> bytes:
+    """A PNG file of the ``(height, width, 4)`` image ``rgba``, tagged with ``dpi``.
+
+    RGB where every pixel is opaque (RGBA otherwise), 8 bits, each row unfiltered, deflated at
+    ``level``; a ``pHYs`` chunk gives the resolution and a ``tEXt`` one names matplotlib as
+    ``savefig`` does.
+    """
+    import matplotlib
+
+    height, width, _ = rgba.shape
+    opaque = bool(rgba[..., 3].min() == 255)
+    pixels = rgba.reshape(height, 4 * width)
+    if opaque:  # R, G, B of each pixel (a gather by columns: a strided copy is 2× slower)
+        pixels = pixels[:, np.arange(4 * width).reshape(width, 4)[:, :3].reshape(-1)]
+    rows = np.zeros((height, 1 + pixels.shape[1]), np.uint8)  # byte 0 of a row: filter "none"
+    rows[:, 1:] = pixels
+    per_m = round(dpi / 0.0254)
+    software = f"Software\0Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"
+    header = struct.pack(">IIBBBBB", width, height, 8, 2 if opaque else 6, 0, 0, 0)
+    return b"".join(
+        (
+            b"\x89PNG\r\n\x1a\n",
+            _chunk(b"IHDR", header),
+            _chunk(b"pHYs", struct.pack(">IIB", per_m, per_m, 1)),
+            _chunk(b"tEXt", software.encode("latin-1")),
+            _chunk(b"IDAT", zlib.compress(rows.tobytes(), level)),
+            _chunk(b"IEND", b""),
+        )
+    )
+
+
+def _chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
 
 def grid_figure(

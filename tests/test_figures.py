@@ -9,10 +9,11 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from exo_pin.dynamics.spring import SpringLaw
-from exo_pin.figures import Margins, grid_figure
+from exo_pin.figures import Margins, grid_figure, save_png
 from exo_pin.gait.gait_input import load_gait_input
 from exo_pin.gait.plot import fit_figure, plot_fit
 from exo_pin.mechanism.kinematics import closed_form
@@ -108,6 +109,32 @@ def test_a_deliberately_crowded_layout_is_caught(study) -> None:
     fig.subplots_adjust(wspace=0.0, left=0.0)
     with pytest.raises(AssertionError):
         _assert_readable(fig, "crowded")
+
+
+@pytest.mark.parametrize("transparent", [False, True])
+def test_the_png_written_here_has_the_pixels_savefig_writes(tmp_path, transparent) -> None:
+    """save_png's own encoder is lossless: Pillow reads back matplotlib's pixels, at the dpi
+    asked; RGB when the canvas is opaque, RGBA when it is not."""
+    from PIL import Image
+
+    def figure():
+        fig, (ax,) = grid_figure((3.0, 2.5), 1, 1)
+        ax.fill_between([0.0, 1.0, 2.0], [0.0, 2.0, 1.0], color="C1", alpha=0.4)
+        ax.plot([0.0, 2.0], [1.0, 0.5], "o-", label="θ [N·m]")
+        ax.legend()
+        if transparent:
+            fig.patch.set_alpha(0.0)
+        return fig
+
+    save_png(figure(), tmp_path / "here.png", dpi=90)
+    figure().savefig(tmp_path / "savefig.png", dpi=90)
+    with Image.open(tmp_path / "here.png") as here, Image.open(tmp_path / "savefig.png") as ref:
+        assert here.mode == ("RGBA" if transparent else "RGB") and here.size == ref.size
+        # pHYs counts whole pixels per metre: 90 dpi is 3543 of them, as savefig writes
+        assert here.info["dpi"] == ref.info["dpi"] == pytest.approx((90.0, 90.0), abs=0.0127)
+        assert (np.asarray(here.convert("RGBA")) == np.asarray(ref.convert("RGBA"))).all()
+    save_png(figure(), tmp_path / "other.pdf", dpi=90)  # other formats: savefig's
+    assert (tmp_path / "other.pdf").read_bytes().startswith(b"%PDF")
 
 
 def test_grid_figure_places_axes_at_the_margins_asked() -> None:

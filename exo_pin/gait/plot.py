@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..figures import Margins, grid_figure
+from ..figures import Margins, grid_figure, save_png
 from .cycle import GaitCycle
 from .fourier import GaitFit, cycle_samples
 from .trial import JOINT_LABELS, GaitTrial
@@ -32,9 +32,7 @@ def plot_fit(
     dpi: int = 120,
 ) -> Path:
     """Write :func:`fit_figure` to ``path`` (PNG; its folder must exist) at ``dpi``."""
-    path = Path(path)
-    fit_figure(trial, cycle, fit, title=title).savefig(path, dpi=dpi)
-    return path
+    return save_png(fit_figure(trial, cycle, fit, title=title), path, dpi)
 
 
 def fit_figure(

@@ -35,13 +35,17 @@ Job = tuple[str, Callable[..., object], tuple[Any, ...], dict[str, Any]]
 
 def _warm_up() -> None:
     """Import matplotlib and draw a text once (fonts loaded) while the run computes."""
-    import io
+    import numpy as np
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    from ..figures import agg_figure
+    from ..figures import agg_figure, png_bytes
 
-    fig = agg_figure((1.0, 1.0))
+    fig = agg_figure((1.0, 1.0), dpi=10)
     fig.text(0.5, 0.5, "θ [N·m]")
-    fig.savefig(io.BytesIO(), format="png", dpi=10)
+    canvas = fig.canvas
+    assert isinstance(canvas, FigureCanvasAgg)
+    canvas.draw()
+    png_bytes(np.asarray(canvas.buffer_rgba()), 10)
 
 
 def lanes_for(n_jobs: int) -> int:
