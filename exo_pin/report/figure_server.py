@@ -33,8 +33,29 @@ LANES = 2
 Job = tuple[str, Callable[..., object], tuple[Any, ...], dict[str, Any]]
 
 
+def _import_matplotlib() -> None:
+    """Import matplotlib without the property lists of its ``set()`` docstrings.
+
+    Every Artist subclass builds one when it is defined (``matplotlib.artist.kwdoc`` reads the
+    docstring of each of its setters): 0.7 of the 2.3 billion instructions of importing
+    ``matplotlib.figure``. This process reads no docstring, so here ``kwdoc`` gives an empty
+    text; what it draws is unchanged (the tests compare its figures with the run's, byte for
+    byte).
+    """
+    import matplotlib.artist
+
+    matplotlib.artist.kwdoc = _no_kwdoc
+    import matplotlib.backends.backend_agg
+    import matplotlib.figure
+
+
+def _no_kwdoc(artist: object) -> str:
+    return ""
+
+
 def _warm_up() -> None:
     """Import matplotlib and draw a text once (fonts loaded) while the run computes."""
+    _import_matplotlib()
     import numpy as np
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
