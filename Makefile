@@ -3,10 +3,11 @@ PYTHON ?= python3.11
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+BYTECODE := $(VENV)/.compiled
 
 .PHONY: setup test lint format bench torques links workspace gait optimise sweep view urdf id wearer clean
 
-setup: $(STAMP)
+setup: $(STAMP) $(BYTECODE)
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (set PYTHON=...)"; exit 1; }
@@ -14,6 +15,13 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
 	@touch $(STAMP)
+
+# The package's bytecode, compiled whenever a module changed: an editable install has none,
+# and where PYTHONDONTWRITEBYTECODE is set no run writes it, so every command compiled each
+# of its modules again (+0.5 billion instructions, a third of `make torques`' own imports).
+$(BYTECODE): $(STAMP) $(shell find exo_pin -name '*.py')
+	@$(PY) -m compileall -q exo_pin
+	@touch $(BYTECODE)
 
 lint: setup
 	$(VENV)/bin/ruff check exo_pin tests bench
