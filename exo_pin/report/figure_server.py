@@ -2,8 +2,9 @@
 
 Started by :class:`~exo_pin.report.figure_worker.FigureWorker` when a run begins. It imports
 matplotlib at once (the run computes meanwhile), then waits for one line on its standard input:
-``go`` means ``FOLDER/jobs.pickle`` holds a list of ``(name, draw, args, kwargs)``, largest
-first; it calls ``draw(*args, FOLDER/name, **kwargs)`` for each and writes
+``go`` means ``FOLDER/jobs.pickle`` holds a list of ``(name, job)``, largest first, each
+``job`` the pickle of ``(draw, args, kwargs)``; it calls ``draw(*args, FOLDER/name, **kwargs)``
+for each and writes
 ``FOLDER/results.pickle``: name → ``"ok"`` or the error's text (the run then draws that figure
 itself and meets the error). End of input without ``go`` means the run needs nothing: the
 process exits. It imports nothing of exo-pin but what the pickled jobs name, so it is ready soon.
@@ -11,8 +12,9 @@ process exits. It imports nothing of exo-pin but what the pickled jobs name, so 
 once (code 3), and the run draws everything itself.
 
 Where it can fork (POSIX), it draws on up to :data:`LANES` processes that share its imports:
-each lane takes the next job no other lane has claimed (an exclusive file in ``FOLDER/claims``)
-and reports what it drew; a lane that dies reports nothing, so the run draws its figures again.
+each lane takes the next job no other lane has claimed (an exclusive file in ``FOLDER/claims``),
+unpickles it (so that the modules its arguments need are imported by that lane alone) and
+reports what it drew; a lane that dies reports nothing, so the run draws its figures again.
 """
 
 from __future__ import annotations
@@ -20,9 +22,8 @@ from __future__ import annotations
 import os
 import pickle
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 JOBS_FILE, RESULTS_FILE = "jobs.pickle", "results.pickle"  # as in figure_worker (tested)
 #: The ``__init__.py`` of the exo_pin this module belongs to (the one imported here).
@@ -30,7 +31,8 @@ PACKAGE_INIT = Path(__file__).resolve().parents[1] / "__init__.py"
 LANES = 2
 """The most processes drawing at once (the run itself waits meanwhile)."""
 
-Job = tuple[str, Callable[..., object], tuple[Any, ...], dict[str, Any]]
+Job = tuple[str, bytes]
+"""A figure's name and the pickle of ``(draw, args, kwargs)``."""
 
 
 def _import_matplotlib() -> None:
@@ -97,10 +99,11 @@ def _claim(claims: Path, name: str) -> bool:
 def _draw(folder: Path, jobs: Sequence[Job], claims: Path | None) -> dict[str, str]:
     """Draw every job not claimed by another lane (every job without ``claims``)."""
     results: dict[str, str] = {}
-    for name, draw, args, kwargs in jobs:
+    for name, job in jobs:
         if claims is not None and not _claim(claims, name):
             continue
         try:
+            draw, args, kwargs = pickle.loads(job)
             draw(*args, folder / name, **kwargs)
             results[name] = "ok"
         except Exception as exc:  # reported; the run draws it again and meets the error itself

@@ -154,8 +154,10 @@ class FigureWorker:
         assert self._proc is not None and self._dir is not None and self._proc.stdin is not None
         try:
             order = sorted(jobs, key=lambda j: -j.cost)  # the costliest first (stable)
+            # each job pickled apart: a drawing lane unpickles (imports) only what it draws
+            named = [(j.name, pickle.dumps((j.draw, j.args, dict(j.kwargs)))) for j in order]
             with (self._dir / f"{JOBS_FILE}.tmp").open("wb") as fh:
-                pickle.dump([(j.name, j.draw, j.args, dict(j.kwargs)) for j in order], fh)
+                pickle.dump(named, fh)
             os.replace(self._dir / f"{JOBS_FILE}.tmp", self._dir / JOBS_FILE)
             self._proc.stdin.write(b"go\n")
             self._proc.stdin.close()
