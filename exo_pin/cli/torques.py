@@ -138,7 +138,8 @@ def _run(args: argparse.Namespace, figures: FigureWorker) -> int:
         print("[4/4] drawing the figures", flush=True)
         pose = closed_form(r.trajectory.q_act, params, check=False)
         curves = plots.TorqueCurves.of(r)  # plain arrays: the worker unpickles no Pinocchio
-        # costs: the figures' drawing times, relative (the worker starts with the costliest)
+        # costs: their drawing times, relative (1.0, 0.74, 0.66, 0.42 billion instructions,
+        # fit, torques, angles, spring); the worker starts with the costliest
         jobs = [
             FigureJob("torques.png", plots.plot_torques, (curves,), cost=4),
             FigureJob("spring.png", plots.plot_spring, (curves,), cost=2),

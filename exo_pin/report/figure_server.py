@@ -4,12 +4,12 @@ Started by :class:`~exo_pin.report.figure_worker.FigureWorker` when a run begins
 matplotlib at once (the run computes meanwhile), then waits for one line on its standard input:
 ``go`` means ``FOLDER/jobs.pickle`` holds a list of ``(name, job)``, largest first, each
 ``job`` the pickle of ``(draw, args, kwargs)``; it calls ``draw(*args, FOLDER/name, **kwargs)``
-for each and writes
-``FOLDER/results.pickle``: name → ``"ok"`` or the error's text (the run then draws that figure
-itself and meets the error). End of input without ``go`` means the run needs nothing: the
-process exits. It imports nothing of exo-pin but what the pickled jobs name, so it is ready soon.
-``ORIGIN`` is the run's ``exo_pin/__init__.py``: a server that imported another exo_pin exits at
-once (code 3), and the run draws everything itself.
+for each and writes ``FOLDER/results.pickle``: name → ``"ok"`` or the error's text (the run
+then draws that figure itself and meets the error). End of input without ``go`` means the run
+needs nothing: the process exits. It imports nothing of exo-pin but what the pickled jobs name,
+so it is ready soon. ``ORIGIN`` is the run's ``exo_pin/__init__.py``: a server that imported
+another exo_pin exits at once (code 3), and the run draws everything itself. It runs in a
+process group of its own, which the run ends whole on its way out (a Ctrl-C reaches the run).
 
 Where it can fork (POSIX), it draws on up to :data:`LANES` processes that share its imports:
 each lane takes the next job no other lane has claimed (an exclusive file in ``FOLDER/claims``),
@@ -168,7 +168,7 @@ def same_package(origin: str) -> bool:
 if __name__ == "__main__":
     try:
         code = serve(Path(sys.argv[1])) if same_package(sys.argv[2]) else 3
-    except KeyboardInterrupt:  # Ctrl-C reaches the whole process group; the run reports it
+    except KeyboardInterrupt:  # a SIGINT sent to this process itself; the run reports its own
         code = 130
     # The run waits for this exit: skip the interpreter's teardown of matplotlib (~0.1 s).
     # Nothing is left to flush: the results are written and closed, stdout and stderr unused.
