@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import os
+import pickle
 import subprocess
 import sys
+import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from exo_pin.dynamics.spring import SpringLaw
-from exo_pin.figures import Margins, grid_figure
+from exo_pin.figures import Margins, grid_figure, save_png
 from exo_pin.gait.gait_input import load_gait_input
 from exo_pin.gait.plot import fit_figure, plot_fit
 from exo_pin.mechanism.kinematics import closed_form
@@ -78,6 +81,27 @@ def test_the_gait_fit_figure_is_readable(study) -> None:
     _assert_readable(fit_figure(gait.trial, gait.cycle, gait.fit), "gait fit")
 
 
+def test_the_torque_curves_draw_the_result_and_travel_without_the_dynamics(study, tmp_path):
+    """The worker's copy of a torque study (plain arrays) draws the same two figures, and a
+    fresh process unpickles it without importing Pinocchio."""
+    _, r, _ = study
+    curves = plots.TorqueCurves.of(r)
+    assert plots.TorqueCurves.of(curves) is curves
+    for draw in (plots.plot_torques, plots.plot_spring):
+        a, b = tmp_path / f"{draw.__name__}_r.png", tmp_path / f"{draw.__name__}_c.png"
+        draw(r, a)
+        draw(curves, b)
+        assert a.read_bytes() == b.read_bytes()
+    code = (
+        "import pickle, sys; c = pickle.load(sys.stdin.buffer); "
+        "print(c.k_N_per_mm, 'pinocchio' in sys.modules)"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], input=pickle.dumps(curves), capture_output=True, timeout=120
+    )
+    assert proc.stdout.decode().split() == [f"{r.spring.k_N_per_mm}", "False"], proc.stderr
+
+
 def test_a_deliberately_crowded_layout_is_caught(study) -> None:
     """The readability check can fail: no room between the columns puts labels on panels."""
     _, _, pose = study
@@ -85,6 +109,32 @@ def test_a_deliberately_crowded_layout_is_caught(study) -> None:
     fig.subplots_adjust(wspace=0.0, left=0.0)
     with pytest.raises(AssertionError):
         _assert_readable(fig, "crowded")
+
+
+@pytest.mark.parametrize("transparent", [False, True])
+def test_the_png_written_here_has_the_pixels_savefig_writes(tmp_path, transparent) -> None:
+    """save_png's own encoder is lossless: Pillow reads back matplotlib's pixels, at the dpi
+    asked; RGB when the canvas is opaque, RGBA when it is not."""
+    from PIL import Image
+
+    def figure():
+        fig, (ax,) = grid_figure((3.0, 2.5), 1, 1)
+        ax.fill_between([0.0, 1.0, 2.0], [0.0, 2.0, 1.0], color="C1", alpha=0.4)
+        ax.plot([0.0, 2.0], [1.0, 0.5], "o-", label="θ [N·m]")
+        ax.legend()
+        if transparent:
+            fig.patch.set_alpha(0.0)
+        return fig
+
+    save_png(figure(), tmp_path / "here.png", dpi=90)
+    figure().savefig(tmp_path / "savefig.png", dpi=90)
+    with Image.open(tmp_path / "here.png") as here, Image.open(tmp_path / "savefig.png") as ref:
+        assert here.mode == ("RGBA" if transparent else "RGB") and here.size == ref.size
+        # pHYs counts whole pixels per metre: 90 dpi is 3543 of them, as savefig writes
+        assert here.info["dpi"] == ref.info["dpi"] == pytest.approx((90.0, 90.0), abs=0.0127)
+        assert (np.asarray(here.convert("RGBA")) == np.asarray(ref.convert("RGBA"))).all()
+    save_png(figure(), tmp_path / "other.pdf", dpi=90)  # other formats: savefig's
+    assert (tmp_path / "other.pdf").read_bytes().startswith(b"%PDF")
 
 
 def test_grid_figure_places_axes_at_the_margins_asked() -> None:
@@ -176,6 +226,60 @@ def test_a_hung_worker_is_given_up_and_its_figures_drawn_here(
     assert proc.returncode is not None  # killed on the way out
     expected = _write(tmp_path / "h", jobs, enabled=False, remote=1)
     assert {p.name: p.read_bytes() for p in paths} == expected
+
+
+def test_the_worker_draws_on_several_processes_the_bytes_of_one(tmp_path, in_repo) -> None:
+    """Two jobs that each wait for the other's process: done only if two lanes draw at once."""
+    lanes = figure_server.lanes_for(2)
+    if lanes < 2:
+        pytest.skip("one core: the worker draws on one process")
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    jobs = [FigureJob(f"m{i}.png", figure_jobs.meet, (str(marks), 2, 2.0 + i)) for i in range(2)]
+    there = _write(tmp_path / "there", jobs, enabled=True, remote=2)
+    assert REPORTS["there"] == {"m0.png": "ok", "m1.png": "ok"}
+    assert len(list(marks.iterdir())) == 2  # two processes, each drew one
+    squares = [FigureJob(f"m{i}.png", figure_jobs.square, (2.0 + i,)) for i in range(2)]
+    assert there == _write(tmp_path / "here", squares, enabled=False, remote=0)
+
+
+def test_the_worker_is_handed_the_costliest_figures_first(tmp_path, in_repo) -> None:
+    costs = (1.0, 3.0, 2.0, 3.0)
+    jobs = [
+        FigureJob(f"sq{i}.png", figure_jobs.square, (2.0,), cost=c) for i, c in enumerate(costs)
+    ]
+    with OutputFolder(tmp_path, "test") as folder, FigureWorker(True) as worker:
+        worker.write(folder, jobs, remote=4)
+        assert worker._dir is not None
+        with (worker._dir / figure_worker.JOBS_FILE).open("rb") as fh:
+            order = [name for name, *_ in pickle.load(fh)]
+    assert order == ["sq1.png", "sq3.png", "sq2.png", "sq0.png"]  # by cost, ties in order
+
+
+def test_hung_lanes_are_ended_with_the_worker(tmp_path, in_repo, monkeypatch) -> None:
+    """Every process the worker forked goes with it: none is left once the run is over."""
+    monkeypatch.setattr(figure_worker, "TIMEOUT_S", 1.0)
+    jobs = [
+        FigureJob(f"f{i}.png", figure_jobs.hangs_elsewhere, (os.getpid(), 2.0 + i))
+        for i in range(2)
+    ]
+    with OutputFolder(tmp_path / "w", "test") as folder, FigureWorker(True) as worker:
+        proc = worker._proc
+        assert proc is not None
+        worker.write(folder, jobs, remote=2)
+    assert proc.returncode is not None
+    deadline = time.monotonic() + 30.0  # killed lanes are reaped by init, soon
+    while _group_alive(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not _group_alive(proc.pid)  # no process is left in the worker's group
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
 
 
 def test_an_error_in_a_figure_reaches_the_run_as_without_worker(tmp_path, in_repo) -> None:
