@@ -46,13 +46,22 @@ def _import_matplotlib() -> None:
     empty text. What it draws is unchanged: the tests compare its figures with the run's, byte
     for byte.
     """
+    import matplotlib
     import matplotlib.artist
 
-    matplotlib.artist.kwdoc = _no_kwdoc
     artist = matplotlib.artist.Artist
-    artist._update_set_signature_and_docstring = classmethod(_mark)  # type: ignore[attr-defined]
+    version = tuple(int(x) for x in matplotlib.__version__.split(".")[:2] if x.isdigit())
+    if _TESTED_MATPLOTLIB[0] <= version < _TESTED_MATPLOTLIB[1] and hasattr(
+        artist, "_update_set_signature_and_docstring"
+    ):  # a private hook: only on the versions the byte-for-byte tests have seen
+        matplotlib.artist.kwdoc = _no_kwdoc
+        artist._update_set_signature_and_docstring = classmethod(_mark)
     import matplotlib.backends.backend_agg
     import matplotlib.figure
+
+
+_TESTED_MATPLOTLIB = ((3, 8), (3, 12))
+"""The matplotlib versions (from, up to) whose private ``set()`` hook the worker skips."""
 
 
 def _no_kwdoc(artist: object) -> str:
