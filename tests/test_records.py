@@ -501,3 +501,26 @@ def test_the_workspace_record_is_the_library_record(tmp_path, capsys) -> None:
     # typed: the closed form meets the numeric closure, and x_min <= x_max in the stroke
     assert all(c.passed for c in summary.self_checks)
     assert result.x_min_m <= result.x_min_in_stroke_m <= result.x_max_in_stroke_m <= result.x_max_m
+
+
+def test_the_torques_summary_is_the_library_record(tmp_path, capsys) -> None:
+    """``exo-pin torques``' summary.json is ``TorqueStudy.record()``: the numbers, the
+    self-checks, the gait, the parameters and the conventions, built by the library."""
+    from exo_pin.dynamics.spring import SpringLaw
+    from exo_pin.gait.gait_input import load_gait_input
+    from exo_pin.mechanism.leg import load_leg
+    from exo_pin.study.torques import run_torque_study
+
+    argv = ["torques", "--samples", "60", "--stiffness", "5", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    capsys.readouterr()
+    mech = load_leg()
+    spring = SpringLaw.from_user(5.0, mech.params.F0_N, mech.reference_length_m)
+    study = run_torque_study(load_gait_input(None), spring, n_samples=60, mech=mech)
+    record = study.record()
+    _same(record, tmp_path / "summary.json")
+    # typed: every self-check passed, the spring's energy balances over the cycle
+    checks = record["self_checks"]
+    assert checks["all_passed"] and len(checks["checks"]) == len(study.checks()) >= 4
+    sp = study.summary.spring
+    assert abs(sp.energy_stored_J - sp.energy_returned_J) <= 1e-6 * max(sp.energy_stored_J, 1e-9)

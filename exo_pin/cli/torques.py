@@ -62,20 +62,13 @@ def _run(args: argparse.Namespace, figures: FigureWorker) -> int:
 
     from ..dynamics.spring import SpringLaw
     from ..gait.plot import plot_fit
-    from ..mechanism.closure import worst_loop_residual
     from ..mechanism.kinematics import closed_form
     from ..mechanism.leg import load_leg
     from ..report import plots
     from ..report.figure_worker import FigureJob
     from ..report.torques_table import CSV_COLUMNS, csv_table, format_summary
-    from ..selfcheck import (
-        checks_record,
-        loop_residual_check,
-        spring_energy_check,
-        spring_force_check,
-    )
     from ..study.torques import DEFAULT_SAMPLES, MIN_SAMPLES, run_torque_study
-    from ._outputs import enforce_checks, gait_checks, in_range, output_folder
+    from ._outputs import enforce_checks, in_range, output_folder
 
     in_range(args.stiffness, "--stiffness", 0.0, 200.0, "N/mm", "a leg exoskeleton's CS spring")
     in_range(args.preload, "--preload", -5000.0, 5000.0, "N")
@@ -101,13 +94,7 @@ def _run(args: argparse.Namespace, figures: FigureWorker) -> int:
             gait, spring, n_samples=n, mech=mech, check_stroke=not args.no_stroke_check
         )
         r = study.result
-        sp = study.summary.spring
-        checks = [
-            *gait_checks(gait),
-            loop_residual_check(worst_loop_residual(mech, r.motion.q), r.motion.q.shape[0]),
-            spring_energy_check(sp.energy_stored_J, sp.energy_returned_J, n),
-            spring_force_check(sp.peak_force_N, params.F_max_N),
-        ]
+        checks = study.checks()
         print()
         print(format_summary(study))
         print()
@@ -123,17 +110,7 @@ def _run(args: argparse.Namespace, figures: FigureWorker) -> int:
             fmt="%.15g",
         )
         csv_path = folder.write_text("torques.csv", buffer.getvalue())
-        summary = study.summary.record()
-        summary["self_checks"] = checks_record(checks)
-        summary["gait"] = gait.record()
-        summary["parameters"] = {
-            "params_file": str(mech.params_path or ""),
-            **{k_: getattr(params, k_) for k_ in params.names()},
-        }
-        summary["conventions"] = (
-            "study frame: x forward, y down; torques positive in the direction "
-            "of positive joint angle; pin forces: rear chain on front chain"
-        )
+        summary = study.record(checks)
         json_path = folder.write_text("summary.json", json.dumps(summary, indent=2) + "\n")
         print("[4/4] drawing the figures", flush=True)
         pose = closed_form(r.trajectory.q_act, params, check=False)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -21,7 +22,15 @@ from ..gait.fourier import GaitFit
 from ..gait.gait_input import GaitInput
 from ..mechanism.leg import Leg, load_leg
 from ..numbers import fixed
+from ..selfcheck import (
+    Check,
+    checks_record,
+    loop_residual_check,
+    spring_energy_check,
+    spring_force_check,
+)
 from ..vocabulary import HUMAN_JOINTS
+from .gait_checks import gait_checks
 from .summary import TorqueSummary, summarise
 
 __all__ = [
@@ -53,6 +62,13 @@ def sample_cycle(fit: GaitFit, n_samples: int = DEFAULT_SAMPLES) -> Trajectory:
     return Trajectory(t, th, dth, ddth, source=Path(str(fit.source)).name)
 
 
+CONVENTIONS = (
+    "study frame: x forward, y down; torques positive in the direction of positive joint angle; "
+    "pin forces: rear chain on front chain"
+)
+"""What the numbers of ``summary.json`` mean (its ``conventions``)."""
+
+
 @dataclass(frozen=True)
 class TorqueStudy:
     """Everything ``exo-pin torques`` reports."""
@@ -61,6 +77,35 @@ class TorqueStudy:
     mech: Leg
     result: TorqueResult
     summary: TorqueSummary
+
+    def checks(self) -> list[Check]:
+        """The run's self-checks: the gait's (its cycle and fit), the loops' closure at every
+        sample, the spring's energy over the cycle and its peak force against its rating."""
+        from ..mechanism.closure import worst_loop_residual
+
+        q, sp = self.result.motion.q, self.summary.spring
+        n = self.summary.n_samples
+        return [
+            *gait_checks(self.gait),
+            loop_residual_check(worst_loop_residual(self.mech, q), q.shape[0]),
+            spring_energy_check(sp.energy_stored_J, sp.energy_returned_J, n),
+            spring_force_check(sp.peak_force_N, self.mech.params.F_max_N),
+        ]
+
+    def record(self, checks: list[Check] | None = None) -> dict[str, Any]:
+        """The JSON-ready ``summary.json``: the numbers, the self-checks (``checks``, default
+        :meth:`checks`), the gait, the parameters and the conventions."""
+        params = self.mech.params
+        return {
+            **self.summary.record(),
+            "self_checks": checks_record(self.checks() if checks is None else checks),
+            "gait": self.gait.record(),
+            "parameters": {
+                "params_file": str(self.mech.params_path or ""),
+                **{k: getattr(params, k) for k in params.names()},
+            },
+            "conventions": CONVENTIONS,
+        }
 
 
 def run_torque_study(
