@@ -45,8 +45,6 @@ Array = NDArray[np.float64]
 CHUNK = 32
 """Frames per call of the compiled function (the last chunk is padded)."""
 
-_PINS = (("knee_device", "knee_body"), ("cs_device", "cs_body"))
-
 
 @dataclass(frozen=True)
 class RouteInput:
@@ -157,7 +155,6 @@ class CompiledRoute:
             int(model.frames[body_frame[b]].parentJoint) for b in self.load_bodies
         )
         self._pas = np.asarray(wm.passive_idx, dtype=np.intp)
-        self._act = np.setdiff1d(np.arange(model.nv), self._pas)
         layout = RouteLayout(wm, self._load_joints)
         self.key = layout.key
         self.parameters = layout.numbers(wm)

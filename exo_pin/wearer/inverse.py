@@ -154,21 +154,26 @@ def pin_force_response(wm: WearerModel, motion: WearerMotion) -> dict[str, NDArr
     """Per side, the change of the pin reactions λ per newton of that side's CS force,
     ``(T, 4·sides)``: λ is affine in the CS forces and this is its slope (the unit force on the
     slide, through the pins)."""
-    out = {}
-    for s, leg in wm.legs.items():
-        tau = np.zeros((len(motion.time_s), wm.model.nv))
-        tau[:, leg.v_idx[3]] = -1.0
-        out[s] = _through_the_pins(wm, motion, tau)[1]
-    return out
+    return {s: lam for s, (_, lam) in _unit_force_through_the_pins(wm, motion).items()}
 
 
 def spring_response(wm: WearerModel, motion: WearerMotion) -> dict[str, NDArray[np.float64]]:
     """Per side, the change of the wearer's generalized forces per newton of CS force on that
     side, ``(T, n)``: :func:`wearer_moments` is affine in the spring forces, and this is its
     slope (no inverse dynamics needed: the unit force on the slide, through the pins)."""
+    return {
+        s: np.einsum("tij,ti->tj", motion.coupling, tau)
+        for s, (tau, _) in _unit_force_through_the_pins(wm, motion).items()
+    }
+
+
+def _unit_force_through_the_pins(
+    wm: WearerModel, motion: WearerMotion
+) -> dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    """Per side, a unit CS force on that side's slide through the pins: ``(τ − Cᵀ·λ, λ)``."""
     out = {}
     for s, leg in wm.legs.items():
         tau = np.zeros((len(motion.time_s), wm.model.nv))
         tau[:, leg.v_idx[3]] = -1.0
-        out[s] = np.einsum("tij,ti->tj", motion.coupling, _through_the_pins(wm, motion, tau)[0])
+        out[s] = _through_the_pins(wm, motion, tau)
     return out

@@ -69,7 +69,8 @@ class WearerMotion:
     kinematics: TreeKinematics | None = field(default=None, repr=False, compare=False)
 
 
-_PINS = (("knee_device", "knee_body"), ("cs_device", "cs_body"))
+PIN_FRAMES = (("knee_device", "knee_body"), ("cs_device", "cs_body"))
+"""Each leg's two pins: the device's frame and the wearer's frame that coincide in the plane."""
 
 
 def _in_plane(R: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -87,7 +88,7 @@ def _constraint_rows(
     Jw = tb.frame_angular_jacobian(kin, wm.base_frame)
     rows = []
     for leg in wm.legs.values():
-        for a, b in _PINS:
+        for a, b in PIN_FRAMES:
             d = tb.frame_origin(kin, leg.frames[a]) - tb.frame_origin(kin, leg.frames[b])
             dxJ = np.cross(d[:, :, None], Jw, axisa=1, axisb=1, axisc=1)
             rows.append(
@@ -109,7 +110,7 @@ def _residual(wm: WearerModel, tb: TreeBatch, kin: TreeKinematics, R: NDArray[np
             tb.frame_origin(kin, leg.frames[a]) - tb.frame_origin(kin, leg.frames[b]),
         )
         for leg in wm.legs.values()
-        for a, b in _PINS
+        for a, b in PIN_FRAMES
     ]
     return float(np.max(np.abs(np.concatenate(gaps, axis=1))))
 
@@ -124,7 +125,7 @@ def _drift(
     alpha = kin.alpha[:, tb.frame_joint[wm.base_frame]]
     out = []
     for leg in wm.legs.values():
-        for a, b in _PINS:
+        for a, b in PIN_FRAMES:
             _, va, aa = tb.frame_motion(kin, leg.frames[a])
             _, vb, ab = tb.frame_motion(kin, leg.frames[b])
             d = tb.frame_origin(kin, leg.frames[a]) - tb.frame_origin(kin, leg.frames[b])

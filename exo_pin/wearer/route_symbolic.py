@@ -27,12 +27,11 @@ from ..errors import WearerError
 from ..symbolic.rnea import backward_pass, body_force, forward_motions
 from ..symbolic.spatial import JointSpec, SXPair, compose, joint_transform, read_joints
 from .device import WearerModel
+from .motion import PIN_FRAMES
 
 __all__ = ["RouteLayout", "route_function"]
 
 Array = NDArray[np.float64]
-
-_PINS = (("knee_device", "knee_body"), ("cs_device", "cs_body"))
 
 
 def _world_force(m: SXPair, f: SXPair) -> tuple[ca.SX, ca.SX]:
@@ -93,7 +92,7 @@ class RouteLayout:
         self.act = np.setdiff1d(np.arange(model.nv), self.pas)
         self.first_device = int(hm.njoints)
         self.frames = (wm.base_frame, *(f for leg in wm.legs.values() for f in (
-            leg.frames[a] for pin_ in _PINS for a in pin_)))  # fmt: skip
+            leg.frames[a] for pin_ in PIN_FRAMES for a in pin_)))  # fmt: skip
         n = model.njoints
         kinds = [model.joints[j].shortname() for j in range(1, n)]
         same = added.njoints == n and list(added.parents) == list(model.parents)
@@ -257,7 +256,7 @@ def route_function(
     Rs = frame(omis, wm.base_frame)[0]
     gaps = []
     for leg in legs:
-        for a_, b_ in _PINS:
+        for a_, b_ in PIN_FRAMES:
             dp = frame(omis, leg.frames[a_])[1] - frame(omis, leg.frames[b_])[1]
             gaps.append((Rs.T @ dp)[:2])
     c_s = ca.vertcat(*gaps) if gaps else ca.SX.zeros(0, 1)
